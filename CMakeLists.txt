@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(pulvis VERSION 0.1.0 DESCRIPTION "Coal pulverizer PSD from the physics of breakage"
+        LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+add_compile_options(-Wall -Wextra)
+
+# Dependencies: Debian 12 packages only (../shared/reference/BUILD.md).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED CONFIG
+             COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense sunmatrixband sunlinsolband)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+if(HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "pulvis needs the serial HDF5 (libhdf5-dev); CMake found a parallel one.")
+endif()
+find_package(GSL REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(MPI COMPONENTS CXX)  # optional: campaigns split across ranks when present
+
+# Version string recorded in every output file.
+find_package(Git QUIET)
+set(PULVIS_GIT "unknown")
+if(GIT_FOUND AND EXISTS "${PROJECT_SOURCE_DIR}/.git")
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE PULVIS_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(dem)
+add_subdirectory(pbm)
+add_subdirectory(coupling)
+add_subdirectory(apps)
+add_subdirectory(bench)
+
+include(CTest)
+if(BUILD_TESTING)
+  find_package(Catch2 2 REQUIRED)
+  include(Catch)
+  add_subdirectory(tests)
+endif()

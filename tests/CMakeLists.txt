@@ -1,0 +1,25 @@
+# One Catch2 binary per layer (tests/LAYER/*.cpp), plus shell tests of the programs
+# (tests/apps/*.sh, run with the build's bin dir and the source dir as arguments).
+foreach(layer common pbm dem coupling)
+  file(GLOB ${layer}_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
+  if(${layer}_tests)
+    add_executable(test_${layer} ${${layer}_tests})
+    target_link_libraries(test_${layer} PRIVATE pulvis::${layer} Catch2::Catch2WithMain)
+    target_compile_definitions(test_${layer} PRIVATE
+      PULVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PULVIS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    catch_discover_tests(test_${layer} TEST_PREFIX "${layer}: "
+                         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  endif()
+endforeach()
+
+file(GLOB app_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.sh)
+foreach(script ${app_tests})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME "apps: ${name}"
+           COMMAND bash ${script} $<TARGET_FILE_DIR:mill_pbm> ${PROJECT_SOURCE_DIR}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()
+
+# Layering: dem knows nothing of pbm, pbm nothing of dem.
+add_test(NAME "layering: dem and pbm independent"
+         COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering ${PROJECT_SOURCE_DIR})
