@@ -1,0 +1,118 @@
+#pragma once
+// Brazilian (splitting) test and its calibration (MODEL.md §1.10, ISRM 1978, ASTM D3967): a
+// bonded disc between two rigid platens closing at constant speed, σ_t = 2·F_max/(π·D·t), and a
+// Brent search on the bond tensile strength σ_c (τ_c/σ_c fixed) so that the mean σ_t over several
+// specimens equals the measured σ_t.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dem/material.hpp"
+
+namespace pulvis::dem {
+
+/// σ_t = 2·F_max/(π·D·t) (ISRM 1978).
+double splitting_tensile_strength_Pa(double peak_force_N, double diameter_m, double thickness_m);
+
+/// One specimen test.
+struct BrazilianSpec {
+  Material material;
+  BondOptions bond;
+  double sphere_radius_m = 100e-6;
+  double r_rel_fuzz = 0;
+  double diameter_m = 2.4e-3;      ///< D
+  double thickness_m = 0.8e-3;     ///< t (>= 4 R: at least two spheres)
+  double platen_speed_m_s = 0.02;  ///< each platen moves at this speed (closing at twice it)
+  double platen_young_Pa = 210e9;
+  double dt_safety = 0.5;
+  int threads = 1;
+  double damping = 0.2;  ///< Cundall local damping (quasi-static, MODEL §1.6)
+  /// Stop after the peak once the force has dropped below this fraction of the peak.
+  double stop_force_fraction = 0.5;
+  /// Safety limit: stop when the platens have closed by this fraction of D.
+  double max_closure_rel = 0.05;
+  std::uint64_t packing_seed = 1;      ///< seed of the source packing
+  std::uint64_t orientation_seed = 1;  ///< random orientation / position of the crop
+  std::string packing_cache_dir;       ///< "" = no cache
+};
+
+struct BrazilianResult {
+  double peak_force_N = 0;
+  double tensile_strength_Pa = 0;  ///< σ_t from the peak force
+  double closure_at_peak_m = 0;    ///< platen closure (both platens) at the peak
+  std::vector<double> closure_m;   ///< force-displacement record: platen closure
+  std::vector<double> force_N;     ///< mean of the two platen forces
+  long bonds_initial = 0, bonds_broken = 0, broken_tension = 0, broken_shear = 0, broken_moment = 0;
+  int spheres = 0;
+  long steps = 0;
+  double dt_s = 0, wall_s = 0;
+  double diameter_m = 0, thickness_m = 0;
+  bool reached_limit = false;  ///< stopped by max_closure_rel before the force dropped
+};
+
+struct BrazilianOutputs {
+  std::string dir;  ///< snapshots of the crack pattern go to DIR/PREFIX_*.h5 + .xmf
+  std::string prefix = "brazilian";
+  bool snapshots = true;
+  bool progress = true;
+};
+
+/// Runs one specimen. Bad specs throw pulvis::InputError.
+BrazilianResult run_brazilian(const BrazilianSpec& spec, const BrazilianOutputs* out = nullptr);
+
+/// Calibration settings ([brazilian] table of a coal file).
+struct BrazilianCalibrationSpec {
+  BrazilianSpec specimen;                 ///< material holds the starting σ_c, τ_c
+  double target_tensile_strength_Pa = 0;  ///< measured σ_t
+  int specimens = 3;  ///< specimen k uses packing seed seed + k, orientation seed seed + k
+  std::uint64_t seed = 1;
+  double shear_to_normal_cohesion = 0.5;  ///< τ_c/σ_c held fixed
+  double tolerance_rel = 0.02;            ///< |mean σ_t − target| <= tolerance_rel·target
+  std::optional<std::array<double, 2>> bracket_Pa;  ///< σ_c bracket; default built around the guess
+  double quasi_static_tolerance = 0.1;  ///< allowed relative change of F_max at half speed
+  bool quasi_static_check = true;
+  int max_iterations = 30;
+  std::string config_text;  ///< provenance
+  std::string config_file;
+};
+
+struct BrazilianEvaluation {  ///< the N specimens at one σ_c
+  double normal_cohesion_Pa = 0;
+  double mean_Pa = 0, std_Pa = 0;
+  std::vector<BrazilianResult> specimens;
+};
+
+struct BrazilianCalibrationResult {
+  double target_tensile_strength_Pa = 0;
+  double normal_cohesion_Pa = 0, shear_cohesion_Pa = 0;
+  /// std(σ_t)/sqrt(N) propagated through the local slope dσ_t/dσ_c.
+  double normal_cohesion_uncertainty_Pa = 0;
+  double simulated_tensile_strength_Pa = 0, simulated_std_Pa = 0;
+  double slope_dsigma_t_dsigma_c = 0;
+  int iterations = 0;   ///< Brent iterations
+  int evaluations = 0;  ///< σ_c values simulated (N specimens each)
+  std::array<double, 2> bracket_Pa{0, 0};
+  double quasi_static_change_rel = 0;  ///< |F_max(v/2) − F_max(v)|/F_max(v), specimen 0
+  bool quasi_static_ok = true;
+  std::vector<BrazilianEvaluation> history;  ///< every evaluation in order
+  BrazilianEvaluation final_evaluation;
+  double wall_s = 0;
+  Material material;  ///< calibrated
+  BondOptions bond;
+};
+
+struct BrazilianCalibrationOutputs {
+  std::string dir;  ///< brazilian.csv, calibration.json, material.toml, snapshots/
+  bool snapshots = true;
+  bool progress = true;
+};
+
+/// Brent (GSL) on σ_c. A bracket without a sign change throws InputError naming bracket_Pa and
+/// both σ_t. Loading that is too fast (quasi-static check fails) throws InputError naming
+/// platen_speed_m_s (results would depend on the speed).
+BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& spec,
+                                               const BrazilianCalibrationOutputs* out = nullptr);
+
+}  // namespace pulvis::dem

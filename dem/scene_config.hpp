@@ -1,0 +1,44 @@
+#pragma once
+// The only place the dem layer reads TOML: scene files into the plain structs of
+// dem/impact.hpp and dem/brazilian.hpp, validated, pulvis::InputError on bad input.
+#include <string>
+
+#include "common/toml_util.hpp"
+#include "dem/brazilian.hpp"
+#include "dem/impact.hpp"
+#include "dem/material.hpp"
+
+namespace pulvis::dem {
+
+/// Keys of a [material] table: young_Pa, stiffness_ratio, density_kg_m3, friction_deg,
+/// normal_cohesion_Pa, shear_cohesion_Pa, alpha_r, alpha_tw, interaction_ratio (all required)
+/// and restitution (optional, default 1).
+Material read_material(const pulvis::TomlTable& t);
+/// Keys of a [bond] table (all optional): area = "pi_r2"|"r2", equilibrium =
+/// "initial"|"touching", moments = true|false, moment_strength_Pa.
+BondOptions read_bond(const pulvis::TomlTable& t);
+
+/// Material and bond of a document: its [material] table, or the [material] (and [bond] if
+/// present) of the file named by the top-level `material_file` (relative to the document).
+/// Both -> InputError; a [bond] table of the document itself overrides the file's.
+struct MaterialAndBond {
+  Material material;
+  BondOptions bond;
+};
+MaterialAndBond read_scene_material(const pulvis::TomlDoc& doc);
+
+/// Tables [material] | material_file, [bond], [agglomerate], [impact], [run]; see
+/// data/scenes/impact_plane.toml for every key.
+ImpactSpec read_impact_scene(const pulvis::TomlDoc& doc);
+
+/// A coal file (data/coal/*.toml: [measured], [material]) plus optional [brazilian], [bond],
+/// [run]; see data/scenes/brazilian_fast.toml for every key.
+BrazilianCalibrationSpec read_brazilian_config(const pulvis::TomlDoc& doc);
+
+/// Writes a material file that read_scene_material accepts through material_file:
+/// [material] with all keys of read_material and [bond] with all keys of read_bond.
+/// HEADER_COMMENT lines are written as '#' comments first.
+std::string material_toml(const Material& m, const BondOptions& b,
+                          const std::string& header_comment);
+
+}  // namespace pulvis::dem
