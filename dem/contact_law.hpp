@@ -1,0 +1,100 @@
+#pragma once
+// Frictional contact kernel (MODEL.md §1.5, §1.3): linear normal spring without tension,
+// incremental shear spring rotated into the current tangent plane, Coulomb cap, optional
+// linear normal dashpot from a restitution coefficient. Templated on the features so that the
+// engine's inner loop carries no branch for a switched-off one.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "dem/interaction.hpp"
+
+namespace pulvis::dem {
+
+/// K_n = 2·E_i·R_i·E_j·R_j/(E_i·R_i + E_j·R_j) (MODEL §1.3).
+inline double normal_stiffness(double Ei, double Ri, double Ej, double Rj) {
+  return 2.0 * Ei * Ri * Ej * Rj / (Ei * Ri + Ej * Rj);
+}
+
+/// β = -ln e / sqrt(π² + ln² e) (MODEL §1.5); e = 1 gives 0.
+inline double damping_ratio_from_restitution(double e) {
+  const double le = std::log(e);
+  return -le / std::sqrt(std::numbers::pi * std::numbers::pi + le * le);
+}
+
+/// c_n = 2·β·sqrt(m_eff·K_n).
+inline double viscous_coefficient(double beta, double m_eff_kg, double kn) {
+  return 2.0 * beta * std::sqrt(m_eff_kg * kn);
+}
+
+/// Rotates a tangential vector (shear force, bending moment) into the plane normal to n,
+/// keeping its magnitude (the spring follows the rigid rotation of the pair).
+inline void rotate_into_tangent_plane(Vec3& s, const Vec3& n) {
+  const double s2 = s.squaredNorm();
+  if (s2 == 0.0) return;
+  s -= n.dot(s) * n;
+  const double p2 = s.squaredNorm();
+  if (p2 > 0.0) s *= std::sqrt(s2 / p2);
+}
+
+/// Energy bookkeeping of one kernel call [J].
+struct KernelEnergy {
+  double friction_J = 0;
+  double viscous_J = 0;
+};
+
+/// Frictional contact on the history (fs, fn) for a pair with overlap g.u_n_m > 0.
+/// Returns the force on j. ks = stiffness_ratio·kn.
+template <bool Friction, bool Viscous>
+inline Vec3 frictional_contact_force(double kn, double ks, double cn, double tan_phi, Vec3& fs,
+                                     double& fn, const PairGeometry& g, double dt,
+                                     KernelEnergy& e) {
+  fn = kn * g.u_n_m;  // no tension: callers only pass u_n > 0
+  Vec3 force = fn * g.n;
+  if constexpr (Friction) {
+    rotate_into_tangent_plane(fs, g.n);
+    const Vec3 vt = g.v_rel_m_s - g.n.dot(g.v_rel_m_s) * g.n;
+    fs -= (ks * dt) * vt;
+    const double fmax = fn * tan_phi;
+    const double s2 = fs.squaredNorm();
+    if (s2 > fmax * fmax) {
+      const double s = std::sqrt(s2);
+      // Plastic slip (s - fmax)/ks under the force fmax (Yade's plastic dissipation).
+      e.friction_J += (s - fmax) * fmax / ks;
+      fs *= fmax / s;
+    }
+    force += fs;
+  } else {
+    (void)ks;
+    (void)tan_phi;
+    (void)fs;
+    (void)dt;
+  }
+  if constexpr (Viscous) {
+    const double vn = g.n.dot(g.v_rel_m_s);
+    // Dashpot on the total normal force, not clipped: the contact then ends after exactly half
+    // a damped period and the restitution coefficient is e (MODEL §1.5).
+    force -= (cn * vn) * g.n;
+    e.viscous_J += cn * vn * vn * dt;
+  } else {
+    (void)cn;
+  }
+  return force;
+}
+
+/// Contact kernel on a Contact record. The caller has checked overlap (u_n > 0).
+template <bool Friction, bool Viscous>
+inline Vec3 contact_force(Contact& c, const PairGeometry& g, double ks_over_kn, double tan_phi,
+                          double dt, KernelEnergy& e) {
+  return frictional_contact_force<Friction, Viscous>(c.kn, ks_over_kn * c.kn, c.cn, tan_phi, c.fs,
+                                                     c.fn, g, dt, e);
+}
+
+/// Elastic energy stored in a contact [J].
+inline double contact_elastic_energy(const Contact& c, double ks_over_kn) {
+  double e = c.kn > 0 ? 0.5 * c.fn * c.fn / c.kn : 0.0;
+  if (ks_over_kn > 0 && c.kn > 0) e += 0.5 * c.fs.squaredNorm() / (ks_over_kn * c.kn);
+  return e;
+}
+
+}  // namespace pulvis::dem

@@ -1,0 +1,169 @@
+#include "dem/neighbor_list.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <tuple>
+
+namespace pulvis::dem {
+namespace {
+
+inline bool pair_less(const NeighborPair& a, const NeighborPair& b) {
+  return std::tie(a.j, a.k[0], a.k[1], a.k[2]) < std::tie(b.j, b.k[0], b.k[1], b.k[2]);
+}
+
+inline int floor_div(int a, int n) {
+  return a >= 0 ? a / n : -((-a + n - 1) / n);
+}
+
+}  // namespace
+
+std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                     const PeriodicCell* cell, double factor, double extra_m) {
+  const std::size_t n = x.size();
+  std::vector<NeighborPair> out;
+  if (n < 2) return out;
+  const double r_max = *std::max_element(radius.begin(), radius.end());
+  const double cut_max = factor * 2.0 * r_max + extra_m;
+
+  // Bin coordinates: fractional coordinates of H (periodic) or of the bounding box (open). In
+  // both cases a bin's thickness across each axis is width/nb >= cut_max / reach.
+  Mat3 to_unit;  // x -> unit-cube coordinates
+  Vec3 origin = Vec3::Zero();
+  Vec3 width;  // perpendicular width of the unit cube's image per axis
+  std::vector<Vec3i> wrap(n, Vec3i::Zero());
+  if (cell) {
+    to_unit = cell->H_inv();
+    width = cell->perpendicular_widths_m();
+  } else {
+    Vec3 lo = x[0], hi = x[0];
+    for (const auto& p : x) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(cut_max * 1e-3));
+    origin = lo;
+    to_unit = ext.cwiseInverse().asDiagonal();
+    width = ext;
+  }
+  std::array<int, 3> nb, reach;
+  // Cap the number of bins at ~8 per sphere (sparse open scenes), keeping bins >= cut_max.
+  double h = cut_max;
+  const double max_bins = 8.0 * double(n) + 64.0;
+  for (;;) {
+    double total = 1;
+    for (int a = 0; a < 3; ++a) total *= std::max(1.0, std::floor(width[a] / h));
+    if (total <= max_bins) break;
+    h *= 1.25;
+  }
+  for (int a = 0; a < 3; ++a) {
+    nb[a] = int(std::max(1.0, std::floor(width[a] / h)));
+    const double thick = width[a] / nb[a];
+    reach[a] = cell ? int(std::ceil(cut_max / thick - 1e-12)) : 1;
+    reach[a] = std::max(reach[a], 1);
+    if (!cell) reach[a] = 1;  // open: bins are at least cut_max thick
+  }
+  const std::size_t nbins = std::size_t(nb[0]) * nb[1] * nb[2];
+  std::vector<std::array<int, 3>> bin_of(n);
+  std::vector<std::uint32_t> start(nbins + 1, 0), order(n);
+  for (std::size_t p = 0; p < n; ++p) {
+    Vec3 s = to_unit * (x[p] - origin);
+    for (int a = 0; a < 3; ++a) {
+      if (cell) {
+        const double fl = std::floor(s[a]);
+        wrap[p][a] = int(fl);
+        s[a] -= fl;
+      }
+      bin_of[p][a] = std::clamp(int(s[a] * nb[a]), 0, nb[a] - 1);
+    }
+    ++start[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0] + 1];
+  }
+  for (std::size_t b = 0; b < nbins; ++b) start[b + 1] += start[b];
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t p = 0; p < n; ++p)
+      order[fill[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]]++] =
+          std::uint32_t(p);
+  }
+
+  std::vector<NeighborPair> mine;
+  for (std::size_t i = 0; i < n; ++i) {
+    mine.clear();
+    for (int oz = -reach[2]; oz <= reach[2]; ++oz)
+      for (int oy = -reach[1]; oy <= reach[1]; ++oy)
+        for (int ox = -reach[0]; ox <= reach[0]; ++ox) {
+          const int o[3] = {ox, oy, oz};
+          int t[3];
+          Vec3i img;
+          bool skip = false;
+          for (int a = 0; a < 3; ++a) {
+            const int ta = bin_of[i][a] + o[a];
+            if (cell) {
+              img[a] = floor_div(ta, nb[a]);
+              t[a] = ta - img[a] * nb[a];
+            } else {
+              img[a] = 0;
+              t[a] = ta;
+              if (ta < 0 || ta >= nb[a]) skip = true;
+            }
+          }
+          if (skip) continue;
+          const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
+          for (std::uint32_t q = start[b]; q < start[b + 1]; ++q) {
+            const std::size_t j = order[q];
+            if (j <= i) continue;
+            Vec3i k = Vec3i::Zero();
+            Vec3 r = x[j] - x[i];
+            if (cell) {
+              k = img - wrap[j] + wrap[i];
+              r += cell->shift(k);
+            }
+            const double c = factor * (radius[i] + radius[j]) + extra_m;
+            if (r.squaredNorm() < c * c) mine.push_back({std::int32_t(i), std::int32_t(j), k});
+          }
+        }
+    std::sort(mine.begin(), mine.end(), pair_less);
+    out.insert(out.end(), mine.begin(), mine.end());
+  }
+  return out;
+}
+
+void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                         const PeriodicCell* cell) {
+  pairs_ = find_pairs(x, radius, cell, 1.0, skin_m_);
+  x_build_ = x;
+  H_build_ = cell ? cell->H() : Mat3::Identity();
+  H_build_inv_ = cell ? cell->H_inv() : Mat3::Identity();
+  max_cutoff_m_ =
+      radius.empty() ? 0 : 2.0 * *std::max_element(radius.begin(), radius.end()) + skin_m_;
+  ++builds_;
+}
+
+bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell) const {
+  if (x.size() != x_build_.size()) return true;
+  // A pair separation r = A·r_build + δ_j - δ_i with A = H·H_build⁻¹ the affine map of the cell
+  // and δ the displacement relative to it, so |r| - |r_build| <= ||A - I||·|r_build| + 2·max|δ|.
+  // Pairs first met beyond R_i + R_j + skin stay apart while ||A - I||·cutoff + 2·max|δ| < skin.
+  Mat3 A = Mat3::Identity();
+  double strain = 0;
+  if (cell) {
+    A = cell->H() * H_build_inv_;
+    strain = (A - Mat3::Identity()).norm();  // Frobenius >= spectral norm
+  }
+  const double budget = skin_m_ - strain * max_cutoff_m_;
+  if (budget <= 0) return true;
+  const double lim2 = 0.25 * budget * budget;
+  const std::size_t n = x.size();
+  bool moved = false;
+  if (cell) {
+    for (std::size_t p = 0; p < n && !moved; ++p)
+      moved = (x[p] - A * x_build_[p]).squaredNorm() > lim2;
+  } else {
+    for (std::size_t p = 0; p < n && !moved; ++p) moved = (x[p] - x_build_[p]).squaredNorm() > lim2;
+  }
+  return moved;
+}
+
+}  // namespace pulvis::dem

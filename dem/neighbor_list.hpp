@@ -1,0 +1,53 @@
+#pragma once
+// Linked-cell neighbour search with a Verlet skin (half list, each pair once). In a periodic
+// cell the bins are laid out in fractional coordinates of H, so a sheared or compressed cell is
+// searched exactly (Lees-Edwards through the deformed cell); PeriodicCell::reduce keeps H
+// compact at large strain.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "dem/periodic_cell.hpp"
+#include "dem/vec3.hpp"
+
+namespace pulvis::dem {
+
+struct NeighborPair {
+  std::int32_t i, j;  ///< i < j
+  Vec3i k;            ///< image offset of j (shift = H·k); zero without a cell
+};
+
+/// All pairs with |x_j - x_i + H·k| < factor·(R_i + R_j) + extra_m, sorted by (i, j, k).
+/// Without a cell (nullptr) the search is open (bins over the bounding box).
+/// Periodic: positions must lie inside the cell within a small tolerance (wrapped).
+std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                     const PeriodicCell* cell, double factor, double extra_m);
+
+class NeighborList {
+ public:
+  explicit NeighborList(double skin_m = 0) : skin_m_(skin_m) {}
+  double skin_m() const { return skin_m_; }
+  void set_skin(double skin_m) { skin_m_ = skin_m; }
+
+  /// Pairs within R_i + R_j + skin; records the build state for needs_rebuild.
+  void build(const std::vector<Vec3>& x, const std::vector<double>& radius,
+             const PeriodicCell* cell);
+  const std::vector<NeighborPair>& pairs() const { return pairs_; }
+
+  /// True when some pair may have come within contact unseen since the build: twice the largest
+  /// displacement relative to the affine motion of the cell, plus the strain of the cell times
+  /// the cutoff, exceeds the skin (see neighbor_list.cpp).
+  bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell) const;
+  std::size_t builds() const { return builds_; }
+
+ private:
+  double skin_m_;
+  std::vector<NeighborPair> pairs_;
+  std::vector<Vec3> x_build_;
+  Mat3 H_build_inv_ = Mat3::Identity();
+  Mat3 H_build_ = Mat3::Identity();
+  double max_cutoff_m_ = 0;
+  std::size_t builds_ = 0;
+};
+
+}  // namespace pulvis::dem

@@ -1,0 +1,714 @@
+#include "dem/simulation.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+
+#include "dem/bond_law.hpp"
+#include "dem/contact_law.hpp"
+
+namespace pulvis::dem {
+namespace {
+
+using Key = std::tuple<std::int32_t, std::int32_t, int, int, int>;
+inline Key key_of(std::int32_t i, std::int32_t j, const Vec3i& k) {
+  return {i, j, k[0], k[1], k[2]};
+}
+
+inline double sign(double a) {
+  return double((a > 0) - (a < 0));
+}
+
+}  // namespace
+
+double EnergyBook::balance_error() const {
+  const double scale =
+      std::max({std::abs(initial),
+                std::abs(work_by_planes) + std::abs(work_by_cell) + std::abs(work_by_fixed),
+                kinetic + elastic_bonds + elastic_contacts, 1e-300});
+  return std::abs(total() - initial) / scale;
+}
+
+Simulation::Simulation(Particles particles, Material material, BondOptions bond_options,
+                       std::optional<PeriodicCell> cell)
+    : p_(std::move(particles)), mat_(material), bopt_(bond_options), cell_(std::move(cell)) {
+  validate(mat_);
+  validate(bopt_);
+  if (cell_)
+    for (double r : p_.radius) cell_->check_sphere_fits(r);
+  beta_ = damping_ratio_from_restitution(mat_.restitution);
+  scratch_.resize(1);
+}
+
+const PeriodicCell& Simulation::cell() const {
+  if (!cell_) throw std::logic_error("Simulation::cell: the scene has no periodic cell");
+  return *cell_;
+}
+
+void Simulation::set_velocity_gradient(const Mat3& L, bool adjust_velocities) {
+  if (!cell_) throw std::logic_error("set_velocity_gradient: the scene has no periodic cell");
+  if (!L.allFinite()) throw std::invalid_argument("set_velocity_gradient: L is not finite");
+  if (adjust_velocities) {
+    const Mat3 dL = L - cell_->velocity_gradient();
+    double dke = 0;
+    for (std::size_t p = 0; p < p_.size(); ++p) {
+      if (p_.fixed[p]) continue;
+      const Vec3 nv = p_.v[p] + dL * p_.x[p];
+      dke += 0.5 * p_.mass[p] * (nv.squaredNorm() - p_.v[p].squaredNorm());
+      p_.v[p] = nv;
+    }
+    book_.work_by_cell += dke;  // the imposed mean flow is work done through the boundary
+  }
+  cell_->set_velocity_gradient(L);
+}
+
+std::size_t Simulation::add_plane(const Plane& plane) {
+  const double nn = plane.normal.norm();
+  if (!(std::abs(nn - 1.0) < 1e-9))
+    throw std::invalid_argument(
+        "add_plane: normal must be a unit vector (|n| = " + std::to_string(nn) + ")");
+  if (!(plane.young_Pa > 0)) throw std::invalid_argument("add_plane: young_Pa must be > 0");
+  planes_.push_back(plane);
+  plane_force_.push_back(Vec3::Zero());
+  plane_shear_.emplace_back(p_.size(), Vec3::Zero());
+  plane_fn_.emplace_back(p_.size(), 0.0);
+  dt_dirty_ = true;
+  return planes_.size() - 1;
+}
+
+void Simulation::set_damping(double lambda) {
+  if (!(lambda >= 0 && lambda < 1))
+    throw std::invalid_argument("set_damping: λ = " + std::to_string(lambda) +
+                                ", expected in [0, 1)");
+  damping_ = lambda;
+}
+
+void Simulation::set_skin(double skin_m) {
+  if (!(skin_m > 0)) throw std::invalid_argument("set_skin: skin must be > 0");
+  nlist_.set_skin(skin_m);
+  need_rebuild_ = true;
+}
+
+void Simulation::set_threads(int n) {
+  if (n < 1) throw std::invalid_argument("set_threads: need at least one thread");
+  threads_ = n;
+}
+
+double Simulation::tan_phi() const {
+  return std::tan(mat_.friction_deg * std::numbers::pi / 180.0);
+}
+
+// ---------------------------------------------------------------- bonds (MODEL §1.4)
+
+std::size_t Simulation::create_bonds() {
+  if (bonds_created_) throw std::logic_error("create_bonds: bonds exist already (created once)");
+  if (steps_ > 0) throw std::logic_error("create_bonds: only before the first step");
+  bonds_created_ = true;
+  if (cell_) wrap_positions();
+  // d <= γ·(R_i + R_j): a relative tolerance of 1e-12 keeps exactly touching lattice pairs.
+  const double gamma = mat_.interaction_ratio * (1.0 + 1e-12);
+  const auto pairs = find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0);
+  const double E = mat_.young_Pa;
+  bonds_.reserve(pairs.size());
+  for (const auto& pr : pairs) {
+    const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
+    Vec3 r = p_.x[pr.j] - p_.x[pr.i];
+    if (cell_) r += cell_->shift(pr.k);
+    const double d = r.norm();
+    Bond b;
+    b.i = pr.i;
+    b.j = pr.j;
+    b.k = pr.k;
+    b.kn = normal_stiffness(E, Ri, E, Rj);  // MODEL §1.3
+    b.ks = mat_.stiffness_ratio * b.kn;
+    if (bopt_.moments) {
+      b.kr = mat_.alpha_r * b.ks * Ri * Rj;
+      b.ktw = mat_.alpha_tw * b.ks * Ri * Rj;
+    }
+    const double rmin = std::min(Ri, Rj);
+    const double area =
+        bopt_.area == BondOptions::Area::pi_r2 ? std::numbers::pi * rmin * rmin : rmin * rmin;
+    b.a_n = mat_.normal_cohesion_Pa * area;
+    b.a_s = mat_.shear_cohesion_Pa * area;
+    b.m_max = bopt_.moment_strength_Pa ? *bopt_.moment_strength_Pa * area * rmin : 0.0;
+    b.u_eq = bopt_.equilibrium == BondOptions::Equilibrium::initial ? Ri + Rj - d : 0.0;
+    const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
+    b.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), b.kn);
+    bonds_.push_back(b);
+  }
+  need_rebuild_ = true;
+  return bonds_.size();
+}
+
+std::size_t Simulation::bond_count() const {
+  return std::size_t(
+      std::count_if(bonds_.begin(), bonds_.end(), [](const Bond& b) { return b.intact; }));
+}
+
+std::vector<std::pair<int, int>> Simulation::intact_bonds() const {
+  std::vector<std::pair<int, int>> out;
+  for (const auto& b : bonds_)
+    if (b.intact) out.emplace_back(b.i, b.j);
+  return out;
+}
+
+// ---------------------------------------------------------------- time step (MODEL §1.6)
+
+double Simulation::critical_time_step() const {
+  double dt = std::numeric_limits<double>::infinity();
+  for (std::size_t p = 0; p < p_.size(); ++p) {
+    const double R = p_.radius[p];
+    const double rho = p_.mass[p] / (4.0 / 3.0 * std::numbers::pi * R * R * R);
+    dt = std::min(dt, R * std::sqrt(rho / mat_.young_Pa));
+  }
+  return dt;
+}
+
+double Simulation::stability_limit() const {
+  if (p_.size() == 0) return std::numeric_limits<double>::infinity();
+  const double r_max = *std::max_element(p_.radius.begin(), p_.radius.end());
+  const double m_min = *std::min_element(p_.mass.begin(), p_.mass.end());
+  const double E = mat_.young_Pa;
+  double k_max = normal_stiffness(E, r_max, E, r_max);  // stiffest sphere pair
+  for (const auto& pl : planes_)
+    k_max = std::max(k_max, normal_stiffness(E, r_max, pl.young_Pa, r_max));
+  return 2.0 * std::sqrt(m_min / k_max);
+}
+
+void Simulation::set_time_step(double dt_s) {
+  const double lim = stability_limit();
+  if (!(dt_s > 0) || !(dt_s < lim)) {
+    std::ostringstream s;
+    s << "unstable time step: dt = " << dt_s
+      << " s, must be > 0 and < 2·sqrt(m_min/K_max) = " << lim << " s (P-wave step "
+      << critical_time_step() << " s)";
+    throw std::invalid_argument(s.str());
+  }
+  dt_ = dt_s;
+  dt_dirty_ = true;
+}
+
+void Simulation::set_dt_safety(double f) {
+  if (!(f > 0 && f <= 1))
+    throw std::invalid_argument("set_dt_safety: f = " + std::to_string(f) + ", expected in (0, 1]");
+  dt_safety_ = f;
+  dt_ = 0;
+  dt_dirty_ = true;
+}
+
+double Simulation::time_step() const {
+  return dt_ > 0 ? dt_ : dt_safety_ * critical_time_step();
+}
+
+SceneFeatures Simulation::features() const {
+  SceneFeatures f;
+  f.moments = bopt_.moments &&
+              std::any_of(bonds_.begin(), bonds_.end(), [](const Bond& b) { return b.intact; });
+  f.friction = mat_.friction_deg > 0;
+  f.damping = damping_ > 0 || mat_.restitution < 1;
+  f.cell_deformation = cell_ && !cell_->velocity_gradient().isZero(0.0);
+  f.planes = !planes_.empty();
+  return f;
+}
+
+// ---------------------------------------------------------------- neighbours
+
+void Simulation::wrap_positions() {
+  // Spheres leave the cell only between list rebuilds; wrapping changes the image offset of
+  // every interaction of the sphere and, in a deforming cell, its velocity by the mean-flow jump.
+  const std::size_t n = p_.size();
+  std::vector<Vec3i> e(n);
+  bool any = false;
+  double dke = 0;
+  for (std::size_t p = 0; p < n; ++p) {
+    e[p] = cell_->wrap_offset(p_.x[p]);
+    if (e[p].isZero()) continue;
+    any = true;
+    const Vec3 s = cell_->shift(e[p]);
+    p_.x[p] -= s;
+    if (!p_.fixed[p]) {
+      const Vec3 nv = p_.v[p] - cell_->shift_velocity(s);
+      dke += 0.5 * p_.mass[p] * (nv.squaredNorm() - p_.v[p].squaredNorm());
+      p_.v[p] = nv;
+    }
+  }
+  book_.work_by_cell += dke;
+  if (!any) return;
+  for (auto& b : bonds_) b.k += e[b.j] - e[b.i];
+  for (auto& c : contacts_) c.k += e[c.j] - e[c.i];
+}
+
+void Simulation::rebuild_neighbors() {
+  if (cell_) {
+    const Mat3i u_inv = cell_->reduce();
+    if (!u_inv.isIdentity()) {
+      for (auto& b : bonds_) b.k = u_inv * b.k;
+      for (auto& c : contacts_) c.k = u_inv * c.k;
+    }
+    wrap_positions();
+  }
+  if (nlist_.skin_m() <= 0) {
+    const double mean_r =
+        std::accumulate(p_.radius.begin(), p_.radius.end(), 0.0) / double(p_.size());
+    nlist_.set_skin(0.2 * mean_r);
+  }
+  nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr);
+
+  // Histories to carry over: touching contacts and broken bonds (which leave the bond array
+  // now). Intact bonds exclude their pair from the contact list.
+  struct Hist {
+    Key key;
+    Vec3 fs;
+    double fn;
+  };
+  std::vector<Hist> hist;
+  for (const auto& c : contacts_)
+    if (c.fn != 0 || !c.fs.isZero(0.0)) hist.push_back({key_of(c.i, c.j, c.k), c.fs, c.fn});
+  std::vector<Key> bonded;
+  std::size_t kept = 0;
+  for (const auto& b : bonds_) {
+    if (b.intact) {
+      bonded.push_back(key_of(b.i, b.j, b.k));
+      bonds_[kept++] = b;
+    } else if (b.fn != 0 || !b.fs.isZero(0.0)) {
+      hist.push_back({key_of(b.i, b.j, b.k), b.fs, b.fn});
+    }
+  }
+  bonds_.resize(kept);
+  std::sort(hist.begin(), hist.end(), [](const Hist& a, const Hist& b) { return a.key < b.key; });
+  std::sort(bonded.begin(), bonded.end());
+
+  const auto& pairs = nlist_.pairs();
+  contacts_.clear();
+  contacts_.reserve(pairs.size());
+  const double E = mat_.young_Pa;
+  std::size_t ih = 0, ib = 0;
+  for (const auto& pr : pairs) {
+    const Key key = key_of(pr.i, pr.j, pr.k);
+    while (ib < bonded.size() && bonded[ib] < key) ++ib;
+    if (ib < bonded.size() && bonded[ib] == key) continue;
+    Contact c;
+    c.i = pr.i;
+    c.j = pr.j;
+    c.k = pr.k;
+    const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
+    c.kn = normal_stiffness(E, Ri, E, Rj);
+    const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
+    c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
+    while (ih < hist.size() && hist[ih].key < key) ++ih;
+    if (ih < hist.size() && hist[ih].key == key) {
+      c.fs = hist[ih].fs;
+      c.fn = hist[ih].fn;
+    }
+    contacts_.push_back(c);
+  }
+  n_at_build_ = p_.size();
+  need_rebuild_ = false;
+}
+
+std::size_t Simulation::contact_count() const {
+  std::size_t n = 0;
+  for (const auto& c : contacts_) n += c.fn > 0;
+  for (const auto& b : bonds_) n += !b.intact && b.fn > 0;
+  return n;
+}
+
+// ---------------------------------------------------------------- forces
+
+template <bool Moments, bool Friction, bool Viscous, bool Deform>
+void Simulation::compute_forces() {
+  const int nt = threads_;
+  const std::size_t n = p_.size();
+  const double dt = dt_run_;
+  const double tphi = tan_phi();
+  const double ratio = mat_.stiffness_ratio;
+  const Vec3* x = p_.x.data();
+  const Vec3* v = p_.v.data();
+  const Vec3* w = p_.omega.data();
+  const double* R = p_.radius.data();
+  const bool periodic = cell_.has_value();
+  const Mat3 H = periodic ? cell_->H() : Mat3::Identity();
+  const Mat3 L = periodic ? cell_->velocity_gradient() : Mat3::Zero();
+  const double now = time_s_;
+  Bond* bonds = bonds_.data();
+  Contact* contacts = contacts_.data();
+  const std::ptrdiff_t nbonds = std::ptrdiff_t(bonds_.size());
+  const std::ptrdiff_t ncontacts = std::ptrdiff_t(contacts_.size());
+
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+    const int tid = omp_get_thread_num();
+    ThreadScratch& sc = scratch_[tid];
+    Vec3* F = tid == 0 ? p_.f.data() : sc.f.data();
+    Vec3* T = tid == 0 ? p_.t.data() : sc.t.data();
+    std::fill(F, F + n, Vec3::Zero());
+    std::fill(T, T + n, Vec3::Zero());
+    KernelEnergy ke;
+    double released = 0, cell_work = 0;
+    sc.events.clear();
+#pragma omp barrier
+
+#pragma omp for schedule(static) nowait
+    for (std::ptrdiff_t q = 0; q < nbonds; ++q) {
+      Bond& b = bonds[q];
+      const int i = b.i, j = b.j;
+      Vec3 r = x[j] - x[i];
+      Vec3 vj = v[j];
+      Vec3 s = Vec3::Zero();
+      if (periodic && !b.k.isZero()) {
+        s = H * b.k.cast<double>();
+        r += s;
+        if constexpr (Deform) vj += L * s;
+      }
+      const double d2 = r.squaredNorm();
+      if (!b.intact && d2 >= (R[i] + R[j]) * (R[i] + R[j])) {
+        b.fn = 0;
+        b.fs.setZero();
+        continue;
+      }
+      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
+      Vec3 force, moment = Vec3::Zero();
+      if (b.intact) {
+        const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
+        force = st.force_on_j;
+        if constexpr (Moments) moment = st.moment_on_j;
+        if (st.broke != BreakMode::none) {
+          released += st.released_J;
+          sc.events.push_back({now, i, j, st.broke});
+        }
+      } else {
+        force = broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke);
+      }
+      F[i] -= force;
+      F[j] += force;
+      const Vec3 nxf = g.n.cross(force);
+      T[i] -= g.arm_i_m * nxf + moment;
+      T[j] += moment - g.arm_j_m * nxf;
+      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
+    }
+
+#pragma omp for schedule(static) nowait
+    for (std::ptrdiff_t q = 0; q < ncontacts; ++q) {
+      Contact& c = contacts[q];
+      const int i = c.i, j = c.j;
+      Vec3 r = x[j] - x[i];
+      Vec3 vj = v[j];
+      Vec3 s = Vec3::Zero();
+      if (periodic && !c.k.isZero()) {
+        s = H * c.k.cast<double>();
+        r += s;
+        if constexpr (Deform) vj += L * s;
+      }
+      const double d2 = r.squaredNorm();
+      const double rs = R[i] + R[j];
+      if (d2 >= rs * rs) {
+        c.fn = 0;
+        if constexpr (Friction) c.fs.setZero();
+        continue;
+      }
+      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
+      const Vec3 force = contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke);
+      F[i] -= force;
+      F[j] += force;
+      if constexpr (Friction) {
+        const Vec3 nxf = g.n.cross(force);
+        T[i] -= g.arm_i_m * nxf;
+        T[j] -= g.arm_j_m * nxf;
+      }
+      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
+    }
+    sc.friction_J = ke.friction_J;
+    sc.viscous_J = ke.viscous_J;
+    sc.released_J = released;
+    sc.cell_J = cell_work;
+#pragma omp barrier
+    // Deterministic reduction: thread 0 summed into p_.f directly, others are added in
+    // thread order for each sphere.
+    if (nt > 1) {
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t p = 0; p < std::ptrdiff_t(n); ++p)
+        for (int t = 1; t < nt; ++t) {
+          p_.f[p] += scratch_[t].f[p];
+          p_.t[p] += scratch_[t].t[p];
+        }
+    }
+  }
+  for (int t = 0; t < nt; ++t) {
+    const ThreadScratch& sc = scratch_[t];
+    book_.friction_dissipated += sc.friction_J;
+    book_.viscous_dissipated += sc.viscous_J;
+    book_.bond_released += sc.released_J;
+    book_.work_by_cell += sc.cell_J;
+    broken_.insert(broken_.end(), sc.events.begin(), sc.events.end());
+  }
+}
+
+template <bool Friction, bool Viscous>
+static void plane_contacts(Particles& p, Plane& pl, std::vector<Vec3>& shear,
+                           std::vector<double>& fn_store, const Material& mat, double beta,
+                           double tphi, double dt, int nt, Vec3& plane_force, double& work,
+                           double& friction_J, double& viscous_J) {
+  const std::ptrdiff_t n = std::ptrdiff_t(p.size());
+  const double E = mat.young_Pa;
+  double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
+  const Vec3 nrm = pl.normal;
+  const Vec3 V = pl.velocity_m_s;
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1) \
+    reduction(+ : fx, fy, fz, wk, fr, vi)
+  for (std::ptrdiff_t q = 0; q < n; ++q) {
+    const double R = p.radius[q];
+    const double u = R - (p.x[q] - pl.point_m).dot(nrm);
+    if (u <= 0) {
+      fn_store[q] = 0;
+      shear[q].setZero();
+      continue;
+    }
+    // The plane acts as a sphere of the same radius and modulus E_p (Yade convention).
+    const double kn = normal_stiffness(E, R, pl.young_Pa, R);
+    const double arm = R - 0.5 * u;
+    const Vec3 vrel = p.v[q] - arm * p.omega[q].cross(nrm) - V;  // sphere's contact point - plane
+    const double fn = kn * u;
+    fn_store[q] = fn;
+    Vec3 force = fn * nrm;  // on the sphere
+    if constexpr (Friction) {
+      const double ks = mat.stiffness_ratio * kn;
+      Vec3& fs = shear[q];
+      const Vec3 vt = vrel - nrm.dot(vrel) * nrm;
+      fs -= (ks * dt) * vt;
+      const double fmax = fn * tphi;
+      const double s2 = fs.squaredNorm();
+      if (s2 > fmax * fmax) {
+        const double s = std::sqrt(s2);
+        fr += (s - fmax) * fmax / ks;
+        fs *= fmax / s;
+      }
+      force += fs;
+      p.t[q] += (-arm * nrm).cross(fs);
+    }
+    if constexpr (Viscous) {
+      const double cn = viscous_coefficient(beta, p.mass[q], kn);
+      const double vn = nrm.dot(vrel);
+      force -= (cn * vn) * nrm;
+      vi += cn * vn * vn * dt;
+    }
+    p.f[q] += force;
+    fx -= force[0];
+    fy -= force[1];
+    fz -= force[2];
+    wk += force.dot(V) * dt;
+  }
+  plane_force = Vec3(fx, fy, fz);
+  work += wk;
+  friction_J += fr;
+  viscous_J += vi;
+}
+
+void Simulation::compute_planes() {
+  const bool fr = mat_.friction_deg > 0, vis = beta_ > 0;
+  const double dt = dt_run_, tphi = tan_phi();
+  for (std::size_t k = 0; k < planes_.size(); ++k) {
+    auto call = [&](auto fn) {
+      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], mat_, beta_, tphi, dt, threads_,
+         plane_force_[k], book_.work_by_planes, book_.friction_dissipated,
+         book_.viscous_dissipated);
+    };
+    if (fr && vis)
+      call(plane_contacts<true, true>);
+    else if (fr)
+      call(plane_contacts<true, false>);
+    else if (vis)
+      call(plane_contacts<false, true>);
+    else
+      call(plane_contacts<false, false>);
+  }
+}
+
+// ---------------------------------------------------------------- integration (MODEL §1.6)
+
+template <bool Cundall, bool Deform>
+void Simulation::integrate() {
+  const int nt = threads_;
+  const std::ptrdiff_t n = std::ptrdiff_t(p_.size());
+  const double dt = dt_run_;
+  const double lambda = damping_;
+  const Mat3 L = cell_ ? cell_->velocity_gradient() : Mat3::Zero();
+  double kin = 0, damp = 0, fixed_w = 0;
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1) \
+    reduction(+ : kin, damp, fixed_w)
+  for (std::ptrdiff_t p = 0; p < n; ++p) {
+    Vec3& x = p_.x[p];
+    Vec3& v = p_.v[p];
+    Vec3& w = p_.omega[p];
+    const double m = p_.mass[p], I = p_.inertia[p];
+    if (p_.fixed[p]) {
+      fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
+      kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
+      x += v * dt;
+      continue;
+    }
+    Vec3 f = p_.f[p], t = p_.t[p];
+    const double im = p_.inv_mass[p], iI = p_.inv_inertia[p];
+    if constexpr (Cundall) {
+      // F <- F - λ·|F|·sign(v) per component on the fluctuating velocity at mid-step
+      // (Yade NewtonIntegrator::cundallDamping2nd).
+      Vec3 vf = v;
+      if constexpr (Deform) vf -= L * x;
+      const Vec3 f0 = f, t0 = t;
+      for (int a = 0; a < 3; ++a) {
+        f[a] -= lambda * std::abs(f0[a]) * sign(vf[a] + 0.5 * dt * f0[a] * im);
+        t[a] -= lambda * std::abs(t0[a]) * sign(w[a] + 0.5 * dt * t0[a] * iI);
+      }
+      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+      damp -= ((f - f0).dot(0.5 * (v + vn)) + (t - t0).dot(0.5 * (w + wn))) * dt;
+      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+      v = vn;
+      w = wn;
+    } else {
+      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+      v = vn;
+      w = wn;
+    }
+    x += v * dt;
+  }
+  book_.kinetic = kin;
+  book_.damping_dissipated += damp;
+  book_.work_by_fixed += fixed_w;
+  for (auto& pl : planes_) pl.point_m += pl.velocity_m_s * dt;
+  if (cell_) cell_->deform(dt);
+}
+
+// ---------------------------------------------------------------- stepping
+
+void Simulation::prepare_first_step() {
+  if (p_.size() == 0) throw std::logic_error("Simulation::step: no spheres");
+  if (dt_ > 0)
+    set_time_step(dt_);  // re-check: planes or spheres may have changed the limit
+  else {
+    const double dt = dt_safety_ * critical_time_step();
+    if (!(dt < stability_limit())) set_time_step(dt);  // throws with the numbers
+  }
+  dt_run_ = time_step();
+  dt_dirty_ = false;
+  const std::size_t n = p_.size();
+  for (std::size_t k = 0; k < planes_.size(); ++k) {
+    plane_shear_[k].resize(n, Vec3::Zero());
+    plane_fn_[k].resize(n, 0.0);
+  }
+  if (cell_)
+    for (double r : p_.radius) cell_->check_sphere_fits(r);
+  scratch_.resize(std::size_t(threads_));
+  for (std::size_t t = 1; t < scratch_.size(); ++t) {
+    scratch_[t].f.resize(n);
+    scratch_[t].t.resize(n);
+  }
+  if (p_.f.size() != n) throw std::logic_error("Particles arrays of different lengths");
+  need_rebuild_ = true;
+}
+
+void Simulation::step() {
+  if (steps_ == 0 || dt_dirty_ || p_.size() != n_at_build_ ||
+      scratch_.size() != std::size_t(threads_))
+    prepare_first_step();
+  const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
+  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell)) rebuild_neighbors();
+
+  const SceneFeatures ft = features();
+  const bool viscous = beta_ > 0;
+  const int idx = (ft.moments ? 8 : 0) | (ft.friction ? 4 : 0) | (viscous ? 2 : 0) |
+                  (ft.cell_deformation ? 1 : 0);
+  switch (idx) {
+#define PULVIS_DEM_CASE(I)                                                \
+  case I:                                                                 \
+    compute_forces<bool((I)&8), bool((I)&4), bool((I)&2), bool((I)&1)>(); \
+    break;
+    PULVIS_DEM_CASE(0)
+    PULVIS_DEM_CASE(1)
+    PULVIS_DEM_CASE(2)
+    PULVIS_DEM_CASE(3)
+    PULVIS_DEM_CASE(4)
+    PULVIS_DEM_CASE(5)
+    PULVIS_DEM_CASE(6)
+    PULVIS_DEM_CASE(7)
+    PULVIS_DEM_CASE(8)
+    PULVIS_DEM_CASE(9)
+    PULVIS_DEM_CASE(10)
+    PULVIS_DEM_CASE(11)
+    PULVIS_DEM_CASE(12)
+    PULVIS_DEM_CASE(13)
+    PULVIS_DEM_CASE(14)
+    PULVIS_DEM_CASE(15)
+#undef PULVIS_DEM_CASE
+  }
+  if (ft.planes) compute_planes();
+
+  const bool cundall = damping_ > 0;
+  if (cundall && ft.cell_deformation)
+    integrate<true, true>();
+  else if (cundall)
+    integrate<true, false>();
+  else
+    integrate<false, false>();  // the fluctuating velocity only matters to damping
+
+  if (!book_started_) {
+    // Energy at time 0 (state of this first force evaluation) minus what this step booked.
+    book_started_ = true;
+    const EnergyBook e = energy();
+    book_.initial = 0;
+    book_.initial = e.total();
+  }
+  time_s_ += dt_run_;
+  ++steps_;
+}
+
+void Simulation::run(std::size_t n_steps) {
+  for (std::size_t s = 0; s < n_steps; ++s) step();
+}
+
+// ---------------------------------------------------------------- observables
+
+EnergyBook Simulation::energy() const {
+  EnergyBook e = book_;
+  e.elastic_bonds = 0;
+  e.elastic_contacts = 0;
+  for (const auto& b : bonds_) {
+    if (b.intact)
+      e.elastic_bonds += bond_elastic_energy(b);
+    else
+      e.elastic_contacts += broken_bond_elastic_energy(b);
+  }
+  const double ratio = mat_.friction_deg > 0 ? mat_.stiffness_ratio : 0.0;
+  for (const auto& c : contacts_) e.elastic_contacts += contact_elastic_energy(c, ratio);
+  const double E = mat_.young_Pa;
+  for (std::size_t k = 0; k < planes_.size(); ++k)
+    for (std::size_t q = 0; q < plane_fn_[k].size(); ++q) {
+      if (plane_fn_[k][q] <= 0) continue;
+      const double R = p_.radius[q];
+      const double kn = normal_stiffness(E, R, planes_[k].young_Pa, R);
+      e.elastic_contacts += 0.5 * plane_fn_[k][q] * plane_fn_[k][q] / kn;
+      if (ratio > 0) e.elastic_contacts += 0.5 * plane_shear_[k][q].squaredNorm() / (ratio * kn);
+    }
+  return e;
+}
+
+Mat3 Simulation::stress_Pa() const {
+  if (!cell_) throw std::logic_error("stress_Pa: needs a periodic cell");
+  Mat3 s = Mat3::Zero();
+  auto add = [&](int i, int j, const Vec3i& k, double fn, const Vec3& fs) {
+    if (fn == 0 && fs.isZero(0.0)) return;
+    const Vec3 r = p_.x[j] - p_.x[i] + cell_->shift(k);
+    const Vec3 f = fn * r.normalized() + fs;
+    s -= f * r.transpose();
+  };
+  for (const auto& b : bonds_) add(b.i, b.j, b.k, b.fn, b.fs);
+  for (const auto& c : contacts_) add(c.i, c.j, c.k, c.fn, c.fs);
+  return s / cell_->volume_m3();
+}
+
+}  // namespace pulvis::dem

@@ -1,0 +1,171 @@
+#pragma once
+// The DEM engine (MODEL.md §1.1-1.7): spheres, one material, cohesive bonds created once,
+// frictional contacts found by a Verlet list, rigid planes, optional periodic (deforming) cell,
+// leapfrog integration with Cundall local damping, energy book, deterministic OpenMP.
+#include <cstddef>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "dem/interaction.hpp"
+#include "dem/material.hpp"
+#include "dem/neighbor_list.hpp"
+#include "dem/particles.hpp"
+#include "dem/periodic_cell.hpp"
+#include "dem/plane.hpp"
+#include "dem/scene.hpp"
+#include "dem/vec3.hpp"
+
+namespace pulvis::dem {
+
+struct BrokenBond {
+  double time_s;
+  int i, j;
+  BreakMode mode;
+};
+
+/// Energy book [J] at the time of the last completed force evaluation (MODEL §1.4).
+/// Balance: kinetic + elastic + dissipated + released = initial + work_by_planes + work_by_cell
+/// (+ work_by_fixed).
+struct EnergyBook {
+  double kinetic = 0;        ///< translational + rotational, Σ ½m v² + ½I ω²
+  double elastic_bonds = 0;  ///< intact bonds: F_n²/2K_n + F_s²/2K_s + M_b²/2K_r + M_tw²/2K_tw
+  double elastic_contacts = 0;     ///< contacts, broken bonds and plane contacts
+  double friction_dissipated = 0;  ///< Coulomb slip
+  double damping_dissipated = 0;   ///< Cundall local damping
+  double viscous_dissipated = 0;   ///< normal dashpots
+  double bond_released = 0;        ///< elastic energy lost when bonds broke
+  double work_by_planes = 0;       ///< work of the moving planes on the spheres
+  double work_by_cell = 0;         ///< work through the deforming periodic boundary
+  double work_by_fixed =
+      0;               ///< work of the forces on spheres with imposed velocity (< 0: they absorb)
+  double initial = 0;  ///< kinetic + elastic at the first step
+  double total() const {
+    return kinetic + elastic_bonds + elastic_contacts + friction_dissipated + damping_dissipated +
+           viscous_dissipated + bond_released - work_by_planes - work_by_cell - work_by_fixed;
+  }
+  /// |total - initial| / max(initial, |works|, kinetic + elastic); 0 before the first step.
+  double balance_error() const;
+};
+
+class Simulation {
+ public:
+  /// Validates the material and options (std::invalid_argument). A periodic cell requires every
+  /// sphere to fit (PeriodicCell::check_sphere_fits).
+  Simulation(Particles particles, Material material, BondOptions bond_options = {},
+             std::optional<PeriodicCell> cell = std::nullopt);
+
+  // ---- state ----
+  Particles& particles() { return p_; }
+  const Particles& particles() const { return p_; }
+  const Material& material() const { return mat_; }
+  const BondOptions& bond_options() const { return bopt_; }
+  bool periodic() const { return cell_.has_value(); }
+  const PeriodicCell& cell() const;  ///< throws std::logic_error without a cell
+  /// Sets the cell's velocity gradient L. With adjust_velocities (Yade homoDeform "velocity")
+  /// every free sphere's velocity gets (L - L_old)·x added, so it follows the new mean flow.
+  void set_velocity_gradient(const Mat3& L, bool adjust_velocities = true);
+
+  std::size_t add_plane(const Plane& plane);
+  const std::vector<Plane>& planes() const { return planes_; }
+  Plane& plane(std::size_t k) { return planes_.at(k); }
+  /// Force the spheres exerted on plane k in the last step [N].
+  Vec3 plane_force(std::size_t k) const { return plane_force_.at(k); }
+
+  /// Cundall local damping λ in [0, 1) (MODEL §1.6).
+  void set_damping(double lambda);
+  double damping() const { return damping_; }
+  /// Verlet skin [m]; default 0.2·(mean R), chosen at the first step.
+  void set_skin(double skin_m);
+  /// Threads for the force and integration loops (>= 1). Same input and thread count give
+  /// bit-identical results.
+  void set_threads(int n);
+  int threads() const { return threads_; }
+
+  // ---- bonds (MODEL §1.4) ----
+  /// Bonds every pair with d <= γ_int·(R_i + R_j), once; throws std::logic_error if called again
+  /// or after the first step. Returns the number of bonds created.
+  std::size_t create_bonds();
+  std::size_t bond_count() const;  ///< intact bonds
+  std::vector<std::pair<int, int>> intact_bonds() const;
+  const std::vector<BrokenBond>& broken_bond_events() const { return broken_; }
+  const std::vector<Bond>& bonds() const { return bonds_; }
+
+  // ---- time step (MODEL §1.6) ----
+  /// Δt_P = min_i R_i·sqrt(ρ_i/E).
+  double critical_time_step() const;
+  /// 2·sqrt(m_min/K_max) with K_max the stiffest possible pair or plane contact.
+  double stability_limit() const;
+  /// Throws std::invalid_argument (with both numbers) if dt <= 0 or dt >= stability_limit().
+  void set_time_step(double dt_s);
+  /// Δt = f·Δt_P (default f = 0.5), f in (0, 1]; used unless set_time_step was called.
+  void set_dt_safety(double f);
+  double time_step() const;
+
+  // ---- running ----
+  void step();
+  void run(std::size_t n_steps);
+  double time() const { return time_s_; }
+  std::size_t step_count() const { return steps_; }
+
+  // ---- observables ----
+  EnergyBook energy() const;
+  /// Cauchy stress (tension positive) of a periodic scene from the interaction forces of the
+  /// last step (Love-Weber): σ = -(1/V)·Σ f_j ⊗ (x_j - x_i + shift). Throws without a cell.
+  Mat3 stress_Pa() const;
+  /// Scene features of the current state (what the next step compiles in).
+  SceneFeatures features() const;
+  std::size_t contact_count() const;  ///< touching unbonded contacts
+  const std::vector<Contact>& contacts() const { return contacts_; }
+  std::size_t neighbor_rebuilds() const { return nlist_.builds(); }
+
+ private:
+  template <bool Moments, bool Friction, bool Viscous, bool Deform>
+  void compute_forces();
+  template <bool Cundall, bool Deform>
+  void integrate();
+  void prepare_first_step();
+  void rebuild_neighbors();
+  void wrap_positions();
+  void compute_planes();
+  double tan_phi() const;
+
+  Particles p_;
+  Material mat_;
+  BondOptions bopt_;
+  std::optional<PeriodicCell> cell_;
+  std::vector<Plane> planes_;
+  std::vector<Vec3> plane_force_;
+  std::vector<std::vector<Vec3>> plane_shear_;  // per plane, per sphere shear history
+  std::vector<std::vector<double>> plane_fn_;
+
+  std::vector<Bond> bonds_;
+  std::vector<Contact> contacts_;
+  std::vector<BrokenBond> broken_;
+  NeighborList nlist_;
+  bool bonds_created_ = false;
+  bool need_rebuild_ = true;
+  std::size_t n_at_build_ = 0;
+
+  double damping_ = 0;
+  double beta_ = 0;  // viscous damping ratio from restitution
+  double dt_ = 0;    // 0: f·Δt_P
+  double dt_safety_ = 0.5;
+  double dt_run_ = 0;  // the step in use (fixed when a run starts or dt changes)
+  bool dt_dirty_ = true;
+  double time_s_ = 0;
+  std::size_t steps_ = 0;
+  int threads_ = 1;
+
+  // Per-thread accumulators (force buffers for threads > 0, energy and events).
+  struct ThreadScratch {
+    std::vector<Vec3> f, t;
+    double friction_J = 0, viscous_J = 0, released_J = 0, cell_J = 0;
+    std::vector<BrokenBond> events;
+  };
+  std::vector<ThreadScratch> scratch_;
+  EnergyBook book_;
+  bool book_started_ = false;
+};
+
+}  // namespace pulvis::dem
