@@ -1,0 +1,203 @@
+#include "coupling/campaign_config.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "common/error.hpp"
+#include "dem/scene_config.hpp"
+
+namespace pulvis::coupling {
+namespace {
+
+using Target = dem::ImpactSpec::Target;
+
+// Same bounds as an impact scene (dem/scene_config.cpp), so a campaign accepts what a single
+// impact accepts: spheres of 1 µm to 10 cm, impact speeds up to 1000 m/s.
+constexpr double kMinRadius_m = 1e-6, kMaxRadius_m = 0.1, kMaxSpeed_m_s = 1000;
+
+std::string fmt(double v) {
+  return format_number(v);
+}
+
+long long read_int_at_least(const TomlTable& t, const std::string& key, long long fallback,
+                            long long lo, long long hi) {
+  const long long v = t.optional_int(key).value_or(fallback);
+  if (v < lo || v > hi)
+    t.fail(key, std::to_string(v),
+           "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+std::string g17(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+double specific_energy_J_per_kg(double v, Target target) {
+  // MODEL.md §1.11, centre-of-mass frame: a plane takes no energy; two equal bodies at relative
+  // speed v each move at v/2, so W_m = (v/2)²/2 = v²/8.
+  return target == Target::plane ? 0.5 * v * v : v * v / 8.0;
+}
+
+double impact_speed_m_s(double W, Target target) {
+  return target == Target::plane ? std::sqrt(2.0 * W) : std::sqrt(8.0 * W);
+}
+
+CampaignConfig read_campaign_config(const TomlDoc& doc) {
+  CampaignConfig c;
+  c.file = doc.file;
+  c.text = doc.text;
+  const TomlTable root = TomlTable::root(doc);
+  root.check_keys(
+      {"name", "description", "material_file", "material", "bond", "campaign", "run", "output"});
+  c.name = root.optional_string("name").value_or("");
+  if (auto mf = root.optional_string("material_file")) c.material_file = root.resolve_path(*mf);
+
+  dem::ImpactSpec& s = c.impact;
+  {
+    const dem::MaterialAndBond mb = dem::read_scene_material(doc);
+    s.material = mb.material;
+    s.bond = mb.bond;
+  }
+
+  const TomlTable cp = root.table("campaign");
+  cp.check_keys({"sizes_mm", "energies_J_per_kg", "speeds_m_s", "repeats", "target", "packings",
+                 "seed", "sphere_radius_um", "r_rel_fuzz", "target_young_Pa",
+                 "broken_if_largest_below", "quiet_time_s"});
+  s.target = cp.get_choice("target", {"plane", "agglomerate"}) == "agglomerate"
+                 ? Target::agglomerate
+                 : Target::plane;
+  for (double mm : cp.get_double_array("sizes_mm")) c.grid.sizes_m.push_back(1e-3 * mm);
+  if (cp.has("energies_J_per_kg") == cp.has("speeds_m_s"))
+    cp.fail(cp.has("speeds_m_s") ? "speeds_m_s" : "energies_J_per_kg", "",
+            "exactly one of energies_J_per_kg and speeds_m_s");
+  if (cp.has("speeds_m_s")) {
+    c.speeds_given = true;
+    c.speeds_m_s = cp.get_double_array("speeds_m_s");
+    if (c.speeds_m_s.empty()) cp.fail("speeds_m_s", "[]", "a non-empty list of speeds");
+    for (double v : c.speeds_m_s) {
+      if (!(v > 0 && v <= kMaxSpeed_m_s)) cp.fail("speeds_m_s", fmt(v), "speeds in (0, 1000] m/s");
+      c.grid.W_m_J_per_kg.push_back(specific_energy_J_per_kg(v, s.target));
+    }
+  } else {
+    c.grid.W_m_J_per_kg = cp.get_double_array("energies_J_per_kg");
+    if (c.grid.W_m_J_per_kg.empty())
+      cp.fail("energies_J_per_kg", "[]", "a non-empty list of energies in J/kg");
+    for (double W : c.grid.W_m_J_per_kg) {
+      if (!(W > 0)) cp.fail("energies_J_per_kg", fmt(W), "positive energies in J/kg");
+      const double v = impact_speed_m_s(W, s.target);
+      if (v > kMaxSpeed_m_s)
+        cp.fail("energies_J_per_kg", fmt(W),
+                "energies whose impact speed is <= 1000 m/s (this one needs " + fmt(v) + " m/s)");
+      c.speeds_m_s.push_back(v);
+    }
+  }
+  if (!cp.has("repeats")) cp.fail("repeats", "", "an integer >= 1 (impacts per size and energy)");
+  c.grid.repeats = static_cast<int>(read_int_at_least(cp, "repeats", 1, 1, 1000000));
+  c.grid.packings = static_cast<int>(read_int_at_least(cp, "packings", 1, 1, 10000));
+  c.grid.seed = static_cast<std::uint64_t>(
+      read_int_at_least(cp, "seed", 1, 0, std::numeric_limits<long long>::max()));
+  validate(c.grid, c.file);
+
+  s.agglomerate.sphere_radius_m =
+      1e-6 * cp.positive("sphere_radius_um", cp.get_double_or("sphere_radius_um", 100.0));
+  if (s.agglomerate.sphere_radius_m < kMinRadius_m || s.agglomerate.sphere_radius_m > kMaxRadius_m)
+    cp.fail("sphere_radius_um", fmt(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
+  s.agglomerate.r_rel_fuzz = cp.get_double_or("r_rel_fuzz", 0.0);
+  if (!(s.agglomerate.r_rel_fuzz >= 0 && s.agglomerate.r_rel_fuzz < 0.5))
+    cp.fail("r_rel_fuzz", fmt(s.agglomerate.r_rel_fuzz), "a number in [0, 0.5)");
+  for (double x : c.grid.sizes_m)
+    // At least ~3 spheres across (as an impact scene), else there is no agglomerate to break.
+    if (x < 6 * s.agglomerate.sphere_radius_m)
+      cp.fail("sizes_mm", fmt(x * 1e3),
+              "sizes >= 3 sphere diameters (" + fmt(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
+  s.target_young_Pa =
+      cp.positive("target_young_Pa", cp.get_double_or("target_young_Pa", s.target_young_Pa));
+  s.broken_if_largest_below = cp.get_double_or("broken_if_largest_below", 0.9);
+  if (!(s.broken_if_largest_below > 0 && s.broken_if_largest_below <= 1))
+    cp.fail("broken_if_largest_below", fmt(s.broken_if_largest_below), "a fraction in (0, 1]");
+  s.quiet_time_s = cp.positive("quiet_time_s", cp.get_double_or("quiet_time_s", s.quiet_time_s));
+
+  if (auto run = root.optional_table("run")) {
+    run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
+    s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
+    // MODEL §1.6: Δt = f_s·Δt_P; above 1 the leapfrog of a bonded packing is unstable.
+    if (!(s.dt_safety > 0 && s.dt_safety <= 1))
+      run->fail("dt_safety", fmt(s.dt_safety), "a safety factor in (0, 1] (MODEL.md 1.6)");
+    s.end_time_s = run->positive("end_time_s", run->get_double_or("end_time_s", s.end_time_s));
+    c.threads = static_cast<int>(read_int_at_least(*run, "threads", 1, 1, 1024));
+    s.damping = run->get_double_or("damping", 0.0);
+    if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", fmt(s.damping), "in [0, 1)");
+  }
+  if (s.quiet_time_s >= s.end_time_s)
+    cp.fail("quiet_time_s", fmt(s.quiet_time_s),
+            "shorter than run.end_time_s = " + fmt(s.end_time_s));
+  s.threads = 1;
+
+  if (auto out = root.optional_table("output")) {
+    out->check_keys({"snapshots", "snapshot_every"});
+    c.snapshots = out->optional_bool("snapshots").value_or(false);
+    c.snapshot_every = static_cast<int>(read_int_at_least(*out, "snapshot_every", 0, 0, 1 << 30));
+  }
+  return c;
+}
+
+std::string canonical_text(const CampaignConfig& c) {
+  std::ostringstream o;
+  const dem::ImpactSpec& s = c.impact;
+  const dem::Material& m = s.material;
+  o << "format = pulvis campaign 1\n";
+  auto list = [&](const char* key, const std::vector<double>& v) {
+    o << key << " =";
+    for (double x : v) o << ' ' << g17(x);
+    o << '\n';
+  };
+  list("sizes_m", c.grid.sizes_m);
+  list("W_m_J_per_kg", c.grid.W_m_J_per_kg);
+  list("speeds_m_s", c.speeds_m_s);
+  o << "repeats = " << c.grid.repeats << "\npackings = " << c.grid.packings
+    << "\nseed = " << c.grid.seed << '\n';
+  o << "target = " << (s.target == Target::plane ? "plane" : "agglomerate") << '\n';
+  o << "material.young_Pa = " << g17(m.young_Pa) << '\n'
+    << "material.stiffness_ratio = " << g17(m.stiffness_ratio) << '\n'
+    << "material.density_kg_m3 = " << g17(m.density_kg_m3) << '\n'
+    << "material.friction_deg = " << g17(m.friction_deg) << '\n'
+    << "material.normal_cohesion_Pa = " << g17(m.normal_cohesion_Pa) << '\n'
+    << "material.shear_cohesion_Pa = " << g17(m.shear_cohesion_Pa) << '\n'
+    << "material.alpha_r = " << g17(m.alpha_r) << '\n'
+    << "material.alpha_tw = " << g17(m.alpha_tw) << '\n'
+    << "material.interaction_ratio = " << g17(m.interaction_ratio) << '\n'
+    << "material.restitution = " << g17(m.restitution) << '\n';
+  o << "bond.area = " << (s.bond.area == dem::BondOptions::Area::pi_r2 ? "pi_r2" : "r2") << '\n'
+    << "bond.equilibrium = "
+    << (s.bond.equilibrium == dem::BondOptions::Equilibrium::initial ? "initial" : "touching")
+    << '\n'
+    << "bond.moments = " << (s.bond.moments ? "true" : "false") << '\n'
+    << "bond.moment_strength_Pa = "
+    << (s.bond.moment_strength_Pa ? g17(*s.bond.moment_strength_Pa) : std::string("none")) << '\n';
+  o << "sphere_radius_m = " << g17(s.agglomerate.sphere_radius_m) << '\n'
+    << "r_rel_fuzz = " << g17(s.agglomerate.r_rel_fuzz) << '\n'
+    << "target_young_Pa = " << g17(s.target_young_Pa) << '\n'
+    << "broken_if_largest_below = " << g17(s.broken_if_largest_below) << '\n'
+    << "quiet_time_s = " << g17(s.quiet_time_s) << '\n'
+    << "dt_safety = " << g17(s.dt_safety) << '\n'
+    << "end_time_s = " << g17(s.end_time_s) << '\n'
+    << "damping = " << g17(s.damping) << '\n';
+  return o.str();
+}
+
+CampaignRecord campaign_record(const CampaignConfig& c) {
+  CampaignRecord r;
+  r.config_file = c.file;
+  r.config_text = c.text;
+  r.canonical = canonical_text(c);
+  r.hash = fnv1a64_hex(r.canonical);
+  return r;
+}
+
+}  // namespace pulvis::coupling

@@ -1,0 +1,27 @@
+#pragma once
+// The campaign's real case runner: one dem::run_impact per case (MODEL.md §1.11).
+#include <filesystem>
+
+#include "coupling/campaign.hpp"
+#include "coupling/campaign_config.hpp"
+#include "dem/impact.hpp"
+
+namespace pulvis::coupling {
+
+/// The impact of case K: the config's material, bond and run settings; an agglomerate of the
+/// case's size cropped from source packing K.packing_seed (cached in PACKING_CACHE_DIR) at the
+/// orientation K.seed; the case's speed; one DEM thread.
+dem::ImpactSpec case_impact_spec(const CampaignConfig& c, const CampaignCase& k,
+                                 const std::filesystem::path& packing_cache_dir);
+
+/// The stored outcome of a DEM impact: the case's nominal size, energy, repeat and seed with the
+/// fragments, t10, verdict, parent mass and resolution of R.
+ImpactOutcome outcome_from_impact(const CampaignCase& k, const dem::ImpactResult& r);
+
+/// A CaseRunner that runs case_impact_spec with the packing cache DIR/packings (and, with
+/// snapshots on, outputs in DIR/impacts/case_NNNNNN/). The first case of each (packing, size)
+/// in this process runs alone for that key, so concurrent threads never generate the same
+/// source packing twice. C must outlive the runner.
+CaseRunner dem_case_runner(const CampaignConfig& c, const std::filesystem::path& dir);
+
+}  // namespace pulvis::coupling

@@ -1,0 +1,131 @@
+// Campaign config reading: values in SI, §1.11 energy-speed relation, every bad input an
+// InputError naming the key, and a hash that follows results, not formatting.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+
+#include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "coupling/campaign_config.hpp"
+
+using namespace pulvis::coupling;
+
+namespace {
+
+const std::string kMaterial = R"(
+[material]
+young_Pa = 1e9
+stiffness_ratio = 0.3
+density_kg_m3 = 1300
+friction_deg = 30
+normal_cohesion_Pa = 5e6
+shear_cohesion_Pa = 2.5e6
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+)";
+
+std::string config(const std::string& campaign_body, const std::string& extra = "") {
+  return kMaterial + "\n[campaign]\n" + campaign_body + "\n" + extra;
+}
+
+const std::string kGood = R"(sizes_mm = [2, 1]
+energies_J_per_kg = [50, 200, 800]
+repeats = 3
+target = "plane"
+seed = 7
+packings = 2
+sphere_radius_um = 100)";
+
+CampaignConfig read(const std::string& text) {
+  return read_campaign_config(pulvis::parse_toml(text, "campaign_test.toml"));
+}
+
+std::string input_error_key(const std::string& text) {
+  try {
+    read(text);
+  } catch (const pulvis::InputError& e) {
+    return e.key();
+  }
+  return "(accepted)";
+}
+
+}  // namespace
+
+TEST_CASE("campaign config: a good file in SI units") {
+  const CampaignConfig c = read(config(kGood, "[run]\nthreads = 2\nend_time_s = 1e-4\n"));
+  CHECK(c.grid.sizes_m == std::vector<double>{2e-3, 1e-3});
+  CHECK(c.grid.W_m_J_per_kg == std::vector<double>{50, 200, 800});
+  CHECK(c.grid.repeats == 3);
+  CHECK(c.grid.packings == 2);
+  CHECK(c.grid.seed == 7);
+  CHECK(case_count(c.grid) == 18);
+  CHECK(c.threads == 2);
+  CHECK(c.impact.threads == 1);  // cases in parallel, each DEM on one thread
+  CHECK(c.impact.end_time_s == 1e-4);
+  CHECK(c.impact.agglomerate.sphere_radius_m == Approx(100e-6).epsilon(1e-15));
+  CHECK(c.impact.material.normal_cohesion_Pa == 5e6);
+  CHECK_FALSE(c.snapshots);
+  // MODEL.md §1.11 against a plane: W_m = v²/2, so v = sqrt(2 W) = 10, 20, 40 m/s exactly.
+  REQUIRE(c.speeds_m_s.size() == 3);
+  CHECK(c.speeds_m_s[0] == Approx(10).epsilon(1e-15));
+  CHECK(c.speeds_m_s[1] == Approx(20).epsilon(1e-15));
+  CHECK(c.speeds_m_s[2] == Approx(40).epsilon(1e-15));
+}
+
+TEST_CASE("campaign config: speeds instead of energies, plane and head-on pair") {
+  std::string body = R"(sizes_mm = [2]
+speeds_m_s = [10, 20]
+repeats = 1
+target = "agglomerate")";
+  const CampaignConfig c = read(config(body));
+  CHECK(c.speeds_given);
+  // Two equal agglomerates at relative speed v: each moves at v/2 in the centre-of-mass frame,
+  // W_m = v²/8 (§1.11): 12.5 and 50 J/kg.
+  CHECK(c.grid.W_m_J_per_kg[0] == Approx(12.5).epsilon(1e-15));
+  CHECK(c.grid.W_m_J_per_kg[1] == Approx(50).epsilon(1e-15));
+  CHECK(specific_energy_J_per_kg(10, pulvis::dem::ImpactSpec::Target::plane) == 50);
+  CHECK(impact_speed_m_s(50, pulvis::dem::ImpactSpec::Target::agglomerate) == Approx(20));
+}
+
+TEST_CASE("campaign config: bad input names the key") {
+  auto with = [](const std::string& from, const std::string& to) {
+    std::string s = kGood;
+    s.replace(s.find(from), from.size(), to);
+    return config(s);
+  };
+  CHECK(input_error_key(with("energies_J_per_kg = [50, 200, 800]", "energies_J_per_kg = []")) ==
+        "campaign.energies_J_per_kg");
+  CHECK(input_error_key(with("repeats = 3", "repeats = 0")) == "campaign.repeats");
+  CHECK(input_error_key(with("repeats = 3", "")) == "campaign.repeats");
+  CHECK(input_error_key(with("sizes_mm = [2, 1]", "sizes_mm = []")) == "campaign.sizes_mm");
+  CHECK(input_error_key(with("sizes_mm = [2, 1]", "sizes_mm = [2, 2]")) == "campaign.sizes_mm");
+  // 0.5 mm = 2.5 sphere diameters of 200 um: no agglomerate.
+  CHECK(input_error_key(with("sizes_mm = [2, 1]", "sizes_mm = [0.5]")) == "campaign.sizes_mm");
+  CHECK(input_error_key(with("energies_J_per_kg = [50, 200, 800]",
+                             "energies_J_per_kg = [5]\nspeeds_m_s = [1]")) ==
+        "campaign.speeds_m_s");
+  CHECK(input_error_key(with("energies_J_per_kg = [50, 200, 800]", "")) ==
+        "campaign.energies_J_per_kg");
+  CHECK(input_error_key(with("target = \"plane\"", "target = \"wall\"")) == "campaign.target");
+  CHECK(input_error_key(with("packings = 2", "packings = 0")) == "campaign.packings");
+  CHECK(input_error_key(with("seed = 7", "seed = -1")) == "campaign.seed");
+  CHECK(input_error_key(with("seed = 7", "sed = 7")) == "campaign.sed");  // typo caught
+  CHECK(input_error_key(config(kGood, "[run]\ndt_safety = 2\n")) == "run.dt_safety");
+  CHECK(input_error_key(config(kGood, "[output]\nsnapshot = true\n")) == "output.snapshot");
+  CHECK(input_error_key(config(kGood) + "\nmaterial_file = \"x.toml\"\n") != "(accepted)");
+}
+
+TEST_CASE("campaign hash: follows result-relevant values, not comments or threads") {
+  const CampaignConfig a = read(config(kGood, "[run]\nthreads = 1\n"));
+  const CampaignConfig b = read("# a comment\n" + config(kGood, "[run]\nthreads = 2\n"));
+  CHECK(campaign_record(a).hash == campaign_record(b).hash);
+  CHECK(campaign_record(a).config_text != campaign_record(b).config_text);
+  std::string other_seed = kGood;
+  other_seed.replace(other_seed.find("seed = 7"), 8, "seed = 8");
+  CHECK(campaign_record(read(config(other_seed))).hash != campaign_record(a).hash);
+  const CampaignConfig c = read(config(kGood, "[bond]\nmoments = false\n"));
+  CHECK(campaign_record(c).hash != campaign_record(a).hash);
+  const CampaignConfig d = read(config(kGood, "[run]\nend_time_s = 3e-4\n"));
+  CHECK(campaign_record(d).hash != campaign_record(a).hash);
+}
