@@ -44,7 +44,8 @@ class Cvode {
   void set_nonnegative();
 
  private:
-  struct Impl;  // SUNDIALS objects and callbacks (cvode.cpp)
+  struct Impl;                                       // SUNDIALS objects and callbacks (cvode.cpp)
+  void check(int flag, const char* function) const;  // flag < 0 -> RuntimeError
   std::unique_ptr<Impl> impl_;
   std::size_t n_;
   double t_;

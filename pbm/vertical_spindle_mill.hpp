@@ -3,11 +3,11 @@
 // classifier returning rejects to the table (MODEL.md §3.4).
 //
 // Residence time: the grinding zone holds holdup_kg; everything crossing the table (fresh feed plus
-// rejects, throughput (1 + L) with L the circulating load) passes through it, so the zone's mean
-// residence time per pass is tau = H / (Q (1 + L(tau))). L falls as tau grows (finer product, fewer
-// rejects), so tau - H/(Q (1 + L(tau))) is increasing and has one root in (0, H/Q]; it is found by
-// bracketed root finding (steady), and the dynamic model discharges each mixer at m_k / tau_k with
-// that tau, so its steady hold-up equals holdup_kg.
+// rejects, throughput Q (1 + L) with L the circulating load) passes through it, so the zone's mean
+// residence time per pass is tau = H / (Q (1 + L(tau))). h(tau) = tau - H/(Q (1 + L(tau))) is >= 0
+// at tau = H/Q; tau is halved from there until h < 0 and the bracket bisected to 1e-13, so the
+// largest self-consistent tau is taken (a RuntimeError if none). The dynamic model discharges
+// each mixer at m_k / tau_k with that tau, so its steady hold-up equals holdup_kg.
 #include <Eigen/Dense>
 #include <vector>
 

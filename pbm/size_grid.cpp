@@ -1,0 +1,50 @@
+#include "pbm/size_grid.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace pulvis::pbm {
+
+double SizeGrid::upper_m_of(std::size_t i) const {
+  if (i >= upper_m.size())
+    throw std::out_of_range("SizeGrid: class index " + std::to_string(i) +
+                            " >= " + std::to_string(upper_m.size()));
+  return upper_m[i];
+}
+
+double SizeGrid::lower_m_of(std::size_t i) const {
+  if (i >= upper_m.size())
+    throw std::out_of_range("SizeGrid: class index " + std::to_string(i) +
+                            " >= " + std::to_string(upper_m.size()));
+  return i + 1 < upper_m.size() ? upper_m[i + 1] : 0.0;
+}
+
+double SizeGrid::mean_m_of(std::size_t i) const {
+  const double up = upper_m_of(i);
+  if (i + 1 < upper_m.size()) return std::sqrt(up * upper_m[i + 1]);
+  return up / std::sqrt(ratio);  // sink (0, x_n]: continue the grid spacing (MODEL.md §3.1)
+}
+
+SizeGrid SizeGrid::geometric(double top_size_m, double ratio, std::size_t classes) {
+  if (!(std::isfinite(top_size_m) && top_size_m > 0))
+    throw std::invalid_argument("SizeGrid: top size must be a positive finite length in m, got " +
+                                std::to_string(top_size_m));
+  if (!(std::isfinite(ratio) && ratio > 1))
+    throw std::invalid_argument("SizeGrid: size ratio must be > 1, got " + std::to_string(ratio));
+  if (classes < 2)
+    throw std::invalid_argument("SizeGrid: need >= 2 classes (one plus the sink), got " +
+                                std::to_string(classes));
+  SizeGrid g;
+  g.ratio = ratio;
+  g.upper_m.resize(classes);
+  // x_i = x_1 / r^(i-1), computed directly (no accumulated rounding along the grid).
+  for (std::size_t i = 0; i < classes; ++i)
+    g.upper_m[i] = top_size_m * std::pow(ratio, -static_cast<double>(i));
+  if (!(g.upper_m.back() > 0))
+    throw std::invalid_argument("SizeGrid: " + std::to_string(classes) + " classes at ratio " +
+                                std::to_string(ratio) + " underflow below the smallest double");
+  return g;
+}
+
+}  // namespace pulvis::pbm
