@@ -1,9 +1,83 @@
-// mill_pbm: kernels + mill scene -> product PSD, compared with measured data.
+// mill_pbm: a mill config (grid, feed, kernels, mill) -> product PSD, optionally compared with a
+// measured PSD. All input is read and validated, and the run computed, before the output
+// directory is created, so bad input leaves nothing behind (docs/mill_pbm.md).
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include "common/atomic_file.hpp"
 #include "common/cli_main.hpp"
 #include "common/error.hpp"
+#include "common/version.hpp"
+#include "pbm/measured_psd.hpp"
+#include "pbm/mill_config.hpp"
+#include "pbm/mill_output.hpp"
+#include "pbm/mill_run.hpp"
+#include "pbm/psd.hpp"
 
-int main(int, char**) {
-  return pulvis::run_main("mill_pbm", []() -> int {
-    throw pulvis::RuntimeError("mill_pbm is not implemented yet");
+namespace fs = std::filesystem;
+using namespace pulvis;
+using namespace pulvis::pbm;
+
+int main(int argc, char** argv) {
+  return run_main("mill_pbm", [&]() -> int {
+    CLI::App app{"mill_pbm: product particle-size distribution of a coal mill (PBM)"};
+    std::string config_path, out_dir, compare_path;
+    app.add_option("config", config_path, "mill config (TOML), see docs/mill_pbm.md")->required();
+    app.add_option("--out", out_dir, "output directory (default out/mill_pbm/<config name>)");
+    app.add_option("--compare", compare_path, "measured PSD (CSV size_um,cum_passing_pct)");
+    app.set_version_flag("--version", std::string(pulvis::version));
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+      return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+      throw InputError("command line", e.what());
+    }
+
+    MillConfig cfg = load_mill_config(config_path);
+    std::optional<MeasuredPsd> measured;
+    if (!compare_path.empty()) measured = read_measured_psd(compare_path);
+    const Kernels& kernels = *cfg.kernels;
+
+    MillResult result = run_mill(cfg, kernels);
+    std::optional<PsdComparison> comparison;
+    CumulativePsd final_psd =
+        cumulative_from_fractions(cfg.grid, result.outputs.back().mass_fraction);
+    if (measured) comparison = compare(final_psd, measured->psd);
+
+    fs::path dir = out_dir.empty() ? fs::path("out") / "mill_pbm" / fs::path(config_path).stem()
+                                   : fs::path(out_dir);
+    RunInfo info{"mill_pbm", pulvis::version, ""};
+    for (int k = 0; k < argc; ++k) info.command_line += (k ? " " : "") + std::string(argv[k]);
+
+    ensure_directory(dir);
+    write_psd_csv(dir / "psd.csv", cfg.grid, result);
+    write_result_h5(dir / "result.h5", cfg, kernels, result, info, comparison, measured);
+    write_run_json(dir / "run.json", cfg, result, info,
+                   measured ? std::optional<std::string>(compare_path) : std::nullopt);
+
+    std::cout << "mill_pbm " << pulvis::version << ": " << cfg.file << " ("
+              << mill_type_name(cfg.type) << ", " << cfg.grid.size() << " classes)\n";
+    std::cout << "  feed: " << cfg.feed_origin << '\n';
+    if (cfg.feed_lumped_above_top > 0)
+      std::cout << "  note: " << 100 * cfg.feed_lumped_above_top
+                << " % of the feed is coarser than grid.top_size_um and was put in class 1\n";
+    std::cout << "  kernels: " << kernels.origin << '\n';
+    for (const auto& [name, v] : result.scalars) std::cout << "  " << name << " = " << v << '\n';
+    std::cout << summary_table(cfg.grid, result);
+    if (comparison) {
+      std::cout << comparison_report(*comparison, compare_path);
+      write_compare_csv(dir / "compare.csv", *comparison);
+      std::string why = write_compare_plot(dir / "compare.png", final_psd, *comparison,
+                                           cfg.file + " vs " + compare_path);
+      if (!why.empty()) std::cout << "  note: " << why << '\n';
+    }
+    std::cout << "outputs in " << dir.string() << '\n';
+    return 0;
   });
 }

@@ -1,0 +1,440 @@
+#include "pbm/mill_config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "pbm/breakage.hpp"
+#include "pbm/measured_psd.hpp"
+#include "pbm/selection.hpp"
+
+namespace pulvis::pbm {
+
+namespace {
+
+constexpr double kUm = 1e-6;
+constexpr double kMin = 60.0;
+constexpr double kTPerH = 1000.0 / 3600.0;  // t/h -> kg/s
+constexpr long long kMaxClasses = 1000;     // dense n x n matrices: beyond this, memory and O(n^3)
+constexpr double kSmallestSize_m = 1e-9;    // a grid reaching below 1 nm is a typo
+
+std::string show(double v) {
+  return format_number(v);
+}
+
+SizeGrid read_grid(const TomlTable& root) {
+  auto g = root.table("grid");
+  g.check_keys({"top_size_um", "ratio", "classes"});
+  double top_um = g.positive("top_size_um", g.get_double("top_size_um"));
+  double ratio = g.get_double("ratio");
+  if (!(ratio > 1)) g.fail("ratio", show(ratio), "a number > 1 (x_{i+1} = x_i / ratio)");
+  long long classes = g.get_int("classes");
+  if (classes < 2 || classes > kMaxClasses)
+    g.fail("classes", std::to_string(classes),
+           "an integer in [2, " + std::to_string(kMaxClasses) + "] (the sink counts as a class)");
+  double smallest = top_um * kUm / std::pow(ratio, double(classes - 1));
+  if (!(smallest >= kSmallestSize_m))
+    g.fail("classes", std::to_string(classes),
+           "fewer classes: the sink's upper size would be " + show(smallest / kUm) +
+               " um, below 1 nm");
+  try {
+    return SizeGrid::geometric(top_um * kUm, ratio, static_cast<std::size_t>(classes));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(root.file(), "grid", "", std::string("a valid grid (") + e.what() + ")");
+  }
+}
+
+void read_feed(const TomlTable& root, MillConfig& cfg) {
+  auto f = root.table("feed");
+  f.check_keys({"mono_class", "psd", "rosin_rammler"});
+  int given = int(f.has("mono_class")) + int(f.has("psd")) + int(f.has("rosin_rammler"));
+  if (given != 1)
+    throw InputError(root.file(), "feed", given == 0 ? "(none)" : "(several)",
+                     "exactly one of mono_class, psd, rosin_rammler");
+  const std::size_t n = cfg.grid.size();
+  if (f.has("mono_class")) {
+    long long k = f.get_int("mono_class");
+    if (k < 1 || k > static_cast<long long>(n))
+      f.fail("mono_class", std::to_string(k),
+             "a 1-based class number in [1, " + std::to_string(n) + "] (grid.classes)");
+    cfg.feed = feed_mono_class(cfg.grid, static_cast<std::size_t>(k - 1));
+    cfg.feed_origin = "mono_class " + std::to_string(k) + " (" +
+                      show(cfg.grid.upper_m_of(std::size_t(k - 1)) / kUm) + " um upper size)";
+  } else if (f.has("psd")) {
+    std::string path = f.resolve_path(f.get_string("psd"));
+    MeasuredPsd m = read_measured_psd(path);  // InputError naming the CSV and line
+    try {
+      cfg.feed = feed_from_psd(cfg.grid, m.psd, &cfg.feed_lumped_above_top);
+    } catch (const std::invalid_argument& e) {
+      f.fail("psd", "\"" + path + "\"",
+             std::string("a PSD that maps onto the grid (") + e.what() + ")");
+    }
+    cfg.feed_origin = "psd " + path;
+  } else {
+    auto rr = f.table("rosin_rammler");
+    rr.check_keys({"x63_um", "n"});
+    double x63 = rr.positive("x63_um", rr.get_double("x63_um"));
+    double nn = rr.positive("n", rr.get_double("n"));
+    cfg.feed = feed_rosin_rammler(cfg.grid, x63 * kUm, nn, &cfg.feed_lumped_above_top);
+    cfg.feed_origin = "rosin_rammler x63 = " + show(x63) + " um, n = " + show(nn);
+  }
+}
+
+Eigen::VectorXd read_selection(const TomlTable& root, const SizeGrid& grid, std::string& origin) {
+  auto s = root.table("selection");
+  std::string model = s.get_choice("model", {"austin", "table"});
+  const std::size_t n = grid.size();
+  if (model == "table") {
+    s.check_keys({"model", "rates_per_min"});
+    auto r = s.get_double_array("rates_per_min");
+    if (r.size() != n && r.size() + 1 != n)
+      s.fail("rates_per_min", "(" + std::to_string(r.size()) + " values)",
+             std::to_string(n) + " values (one per class, sink last and 0) or " +
+                 std::to_string(n - 1) + " (sink omitted)");
+    if (r.size() == n && r.back() != 0)
+      s.fail("rates_per_min", show(r.back()), "0 for the sink (last value): it cannot break");
+    Eigen::VectorXd S = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (!(r[i] >= 0))
+        s.fail("rates_per_min", show(r[i]), "rates >= 0 (value " + std::to_string(i + 1) + ")");
+      S[static_cast<Eigen::Index>(i)] = r[i] / kMin;
+    }
+    origin = "selection table (" + std::to_string(r.size()) + " rates)";
+    return S;
+  }
+  s.check_keys({"model", "a_per_min", "alpha", "mu_um", "Lambda", "evaluate_at"});
+  AustinSelection a;
+  a.a_per_s = s.non_negative("a_per_min", s.get_double("a_per_min")) / kMin;
+  a.alpha = s.get_double("alpha");
+  auto mu = s.optional_double("mu_um");
+  auto Lambda = s.optional_double("Lambda");
+  if (mu) {
+    a.mu_m = s.positive("mu_um", *mu) * kUm;
+    if (!Lambda)
+      s.fail("Lambda", "", "a number > 0 (required with mu_um: Q = 1/(1 + (x/mu)^Lambda))");
+    a.Lambda = s.positive("Lambda", *Lambda);
+  } else if (Lambda) {
+    s.fail("Lambda", show(*Lambda), "mu_um to be given as well (Lambda only acts through mu)");
+  }
+  if (auto at = s.optional_string("evaluate_at")) {
+    std::string v = s.get_choice("evaluate_at", {"upper", "geometric_mean"});
+    a.geometric_mean_size = v == "geometric_mean";
+  }
+  try {
+    Eigen::VectorXd S = selection_rates(grid, a);
+    origin = "selection austin a = " + show(a.a_per_s * kMin) + " 1/min, alpha = " + show(a.alpha) +
+             (a.mu_m ? ", mu = " + show(*a.mu_m / kUm) + " um, Lambda = " + show(a.Lambda) : "");
+    return S;
+  } catch (const std::invalid_argument& e) {
+    throw InputError(root.file(), "selection", "",
+                     std::string("valid parameters (") + e.what() + ")");
+  }
+}
+
+Eigen::MatrixXd read_breakage_table(const TomlTable& t, std::size_t n) {
+  const toml::node* node = t.raw().get("matrix");
+  if (!node) t.fail("matrix", "", "an array of " + std::to_string(n) + " rows (missing)");
+  const toml::array* rows = node->as_array();
+  if (!rows || rows->size() != n)
+    t.fail("matrix", rows ? "(" + std::to_string(rows->size()) + " rows)" : "(not an array)",
+           "an array of " + std::to_string(n) + " rows of " + std::to_string(n) +
+               " numbers: b(i, j), row i = destination class, column j = broken class");
+  Eigen::MatrixXd b(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    const toml::array* row = (*rows)[i].as_array();
+    if (!row || row->size() != n)
+      t.fail("matrix", "(row " + std::to_string(i + 1) + ")",
+             std::to_string(n) + " numbers per row");
+    for (std::size_t j = 0; j < n; ++j) {
+      const toml::node& e = (*row)[j];
+      double v;
+      if (auto x = e.as_integer())
+        v = double(x->get());
+      else if (auto y = e.as_floating_point())
+        v = y->get();
+      else
+        t.fail("matrix",
+               "(row " + std::to_string(i + 1) + ", column " + std::to_string(j + 1) + ")",
+               "a number");
+      b(Eigen::Index(i), Eigen::Index(j)) = v;
+    }
+  }
+  return b;
+}
+
+Eigen::MatrixXd read_breakage(const TomlTable& root, const SizeGrid& grid, std::string& origin) {
+  auto t = root.table("breakage");
+  std::string model = t.get_choice("model", {"austin", "hgi", "table"});
+  Eigen::MatrixXd b;
+  if (model == "table") {
+    t.check_keys({"model", "matrix"});
+    b = read_breakage_table(t, grid.size());
+    // Typed decimals: columns need only sum to 1 within 1e-6 (a hand-typed 6-digit table).
+    try {
+      check_breakage_matrix(b, 1e-6);
+    } catch (const std::invalid_argument& e) {
+      t.fail("matrix", "", std::string("a valid breakage matrix (") + e.what() + ")");
+    }
+    origin = "breakage table";
+    return b;
+  }
+  AustinBreakage p;
+  if (model == "hgi") {
+    t.check_keys({"model", "hgi"});
+    double hgi = t.in_range("hgi", t.get_double("hgi"), hgi_min, hgi_max);
+    p = austin_breakage_from_hgi(hgi);
+    origin = "breakage austin from HGI " + show(hgi) + " (phi = " + show(p.phi) +
+             ", gamma = " + show(p.gamma) + ", beta = " + show(p.beta) + ")";
+  } else {
+    t.check_keys({"model", "phi", "gamma", "beta", "delta"});
+    p.phi = t.in_range("phi", t.get_double("phi"), 0.0, 1.0);
+    p.gamma = t.positive("gamma", t.get_double("gamma"));
+    p.beta = t.positive("beta", t.get_double("beta"));
+    p.delta = t.get_double_or("delta", 0.0);
+    origin = "breakage austin phi = " + show(p.phi) + ", gamma = " + show(p.gamma) +
+             ", beta = " + show(p.beta) + ", delta = " + show(p.delta);
+  }
+  try {
+    b = breakage_matrix(grid, p);
+    check_breakage_matrix(b, 1e-10);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(root.file(), "breakage", "",
+                     std::string("valid parameters (") + e.what() + ")");
+  }
+  return b;
+}
+
+std::vector<double> read_times_min(const TomlTable& t, const std::string& key, bool allow_zero) {
+  auto v = t.get_double_array(key);
+  if (v.empty()) t.fail(key, "[]", "at least one time in minutes");
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    if (!(allow_zero ? v[k] >= 0 : v[k] > 0))
+      t.fail(key, show(v[k]), allow_zero ? "times >= 0 min" : "times > 0 min");
+    if (k > 0 && !(v[k] > v[k - 1])) t.fail(key, show(v[k]), "strictly increasing times");
+  }
+  std::vector<double> s;
+  for (double x : v) s.push_back(x * kMin);
+  return s;
+}
+
+ResidenceTime::Model read_residence_model(const TomlTable& m) {
+  std::string r =
+      m.get_choice("residence", {"plug_flow", "perfect_mixer", "mixers_in_series", "austin"});
+  if (r == "plug_flow") return ResidenceTime::Model::plug_flow;
+  if (r == "perfect_mixer") return ResidenceTime::Model::perfect_mixer;
+  if (r == "mixers_in_series") return ResidenceTime::Model::mixers_in_series;
+  return ResidenceTime::Model::austin_large_small;
+}
+
+int read_n_mixers(const TomlTable& m, ResidenceTime::Model model) {
+  auto n = m.optional_int("n_mixers");
+  if (model == ResidenceTime::Model::mixers_in_series) {
+    if (!n)
+      m.fail("n_mixers", "", "an integer >= 1 (required with residence = \"mixers_in_series\")");
+    if (*n < 1 || *n > 1000) m.fail("n_mixers", std::to_string(*n), "an integer in [1, 1000]");
+    return int(*n);
+  }
+  if (n)
+    m.fail("n_mixers", std::to_string(*n), "no n_mixers unless residence = \"mixers_in_series\"");
+  return 1;
+}
+
+Classifier read_classifier(const TomlTable& root, const SizeGrid& grid) {
+  auto c = root.table("classifier");
+  std::string model = c.get_choice("model", {"plitt", "whiten", "table"});
+  Classifier cl{};
+  if (model == "table") {
+    c.check_keys({"model", "table", "bypass"});
+    cl.model = Classifier::Model::table;
+    std::string path = c.resolve_path(c.get_string("table"));
+    std::ifstream in(path, std::ios::binary);
+    if (!in)
+      throw InputError(path, "cannot read the file (missing or not readable; from " +
+                                 c.key_path("table") + " in " + root.file() + ")");
+    // Same layout as a measured PSD: '#' header, then `size_um,returned_fraction`.
+    std::string line;
+    std::size_t line_no = 0;
+    bool header = false;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (line.empty() || line[0] == '#') continue;
+      if (!header) {
+        if (line != "size_um,returned_fraction")
+          throw InputError(path, "line " + std::to_string(line_no), "\"" + line + "\"",
+                           "the header size_um,returned_fraction");
+        header = true;
+        continue;
+      }
+      std::istringstream row(line);
+      double x, r;
+      char comma;
+      if (!(row >> x >> comma >> r) || comma != ',' || !(row >> std::ws).eof())
+        throw InputError(path, "line " + std::to_string(line_no), "\"" + line + "\"",
+                         "two numbers: size_um,returned_fraction");
+      if (!(x > 0))
+        throw InputError(path, "line " + std::to_string(line_no) + ", column size_um", show(x),
+                         "a positive size");
+      if (!(r >= 0 && r <= 1))
+        throw InputError(path, "line " + std::to_string(line_no) + ", column returned_fraction",
+                         show(r), "a fraction in [0, 1]");
+      if (!cl.table_size_m.empty() && !(x * kUm > cl.table_size_m.back()))
+        throw InputError(path, "line " + std::to_string(line_no) + ", column size_um", show(x),
+                         "sizes strictly increasing");
+      cl.table_size_m.push_back(x * kUm);
+      cl.table_returned.push_back(r);
+    }
+    if (cl.table_size_m.size() < 2)
+      throw InputError(path, "rows", std::to_string(cl.table_size_m.size()),
+                       "at least 2 data rows");
+    // Unused by the table model, set to neutral valid values.
+    cl.x_cut_m = cl.table_size_m.front();
+    cl.sharpness = 1;
+  } else {
+    if (model == "plitt")
+      c.check_keys({"model", "cut_size_um", "sharpness", "bypass"});
+    else
+      c.check_keys({"model", "cut_size_um", "sharpness", "bypass", "whiten_beta"});
+    cl.model = model == "plitt" ? Classifier::Model::plitt : Classifier::Model::whiten;
+    cl.x_cut_m = c.positive("cut_size_um", c.get_double("cut_size_um")) * kUm;
+    cl.sharpness = c.positive("sharpness", c.get_double("sharpness"));
+    if (model == "whiten")
+      cl.whiten_beta = c.non_negative("whiten_beta", c.get_double_or("whiten_beta", 0.0));
+  }
+  double bypass = c.get_double_or("bypass", 0.0);
+  if (!(bypass >= 0 && bypass < 1))
+    c.fail("bypass", show(bypass), "a fraction in [0, 1) (1 would return everything)");
+  cl.bypass = bypass;
+  try {
+    (void)grade_efficiency(cl, grid);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(root.file(), "classifier", "",
+                     std::string("a valid classifier (") + e.what() + ")");
+  }
+  return cl;
+}
+
+void read_mill(const TomlTable& root, MillConfig& cfg) {
+  auto m = root.table("mill");
+  std::string type = m.get_choice("type", {"batch", "mixers", "circuit", "vertical_spindle"});
+  if (type == "batch") {
+    cfg.type = MillType::batch;
+    m.check_keys({"type", "times_min"});
+    cfg.times_s = read_times_min(m, "times_min", true);
+  } else if (type == "mixers" || type == "circuit") {
+    cfg.type = type == "mixers" ? MillType::mixers : MillType::circuit;
+    m.check_keys({"type", "residence", "tau_min", "n_mixers", "large_fraction"});
+    cfg.residence.model = read_residence_model(m);
+    cfg.residence.tau_s = m.positive("tau_min", m.get_double("tau_min")) * kMin;
+    cfg.residence.n_mixers = read_n_mixers(m, cfg.residence.model);
+    if (auto lf = m.optional_double("large_fraction")) {
+      if (cfg.residence.model != ResidenceTime::Model::austin_large_small)
+        m.fail("large_fraction", show(*lf), "no large_fraction unless residence = \"austin\"");
+      if (!(*lf > 0 && *lf < 1)) m.fail("large_fraction", show(*lf), "a fraction in (0, 1)");
+      cfg.residence.large_fraction = *lf;
+    }
+  } else {
+    cfg.type = MillType::vertical_spindle;
+    m.check_keys({"type", "throughput_t_per_h", "holdup_kg", "residence", "n_mixers",
+                  "startup_times_min", "startup"});
+    cfg.vsm.throughput_kg_s =
+        m.positive("throughput_t_per_h", m.get_double("throughput_t_per_h")) * kTPerH;
+    cfg.vsm.holdup_kg = m.positive("holdup_kg", m.get_double("holdup_kg"));
+    cfg.vsm.zone_model = read_residence_model(m);
+    cfg.vsm.n_mixers = read_n_mixers(m, cfg.vsm.zone_model);
+    if (m.has("startup_times_min")) {
+      if (cfg.vsm.zone_model == ResidenceTime::Model::plug_flow)
+        m.fail("startup_times_min", "(given)",
+               "a mixer residence model for a start-up run (not plug_flow)");
+      cfg.times_s = read_times_min(m, "startup_times_min", false);
+      if (m.has("startup"))
+        cfg.startup = m.get_choice("startup", {"empty", "feed"}) == "feed" ? StartupState::feed
+                                                                           : StartupState::empty;
+    } else if (m.has("startup")) {
+      m.fail("startup", "\"" + m.get_string("startup") + "\"", "startup_times_min as well");
+    }
+  }
+  bool needs_classifier = cfg.type == MillType::circuit || cfg.type == MillType::vertical_spindle;
+  if (needs_classifier) {
+    cfg.classifier = read_classifier(root, cfg.grid);
+    if (cfg.type == MillType::vertical_spindle) cfg.vsm.classifier = *cfg.classifier;
+  } else if (root.has("classifier")) {
+    throw InputError(
+        root.file(), "classifier", "(table)",
+        "no [classifier] for mill.type = \"" + type + "\" (only circuit, vertical_spindle)");
+  }
+}
+
+SolverOptions read_solver(const TomlTable& root) {
+  SolverOptions o;
+  auto s = root.optional_table("solver");
+  if (!s) return o;
+  s->check_keys({"method", "rtol", "atol", "max_steps"});
+  if (s->has("method"))
+    o.method = s->get_choice("method", {"bdf", "exact"}) == "exact" ? SolverOptions::Method::exact
+                                                                    : SolverOptions::Method::bdf;
+  if (auto r = s->optional_double("rtol")) {
+    if (!(*r >= 1e-14 && *r <= 0.1)) s->fail("rtol", show(*r), "a number in [1e-14, 0.1]");
+    o.rtol = *r;
+  }
+  if (auto a = s->optional_double("atol")) o.atol = s->positive("atol", *a);
+  if (auto m = s->optional_int("max_steps")) {
+    if (*m < 1) s->fail("max_steps", std::to_string(*m), "an integer >= 1");
+    o.max_steps = long(*m);
+  }
+  return o;
+}
+
+MillConfig from_doc(const TomlDoc& doc, const MillConfigOptions& options) {
+  auto root = TomlTable::root(doc);
+  root.check_keys(
+      {"description", "grid", "feed", "selection", "breakage", "mill", "classifier", "solver"});
+  if (root.has("description")) (void)root.get_string("description");
+  MillConfig cfg;
+  cfg.file = doc.file;
+  cfg.text = doc.text;
+  cfg.grid = read_grid(root);
+  read_feed(root, cfg);
+  bool have_sel = root.has("selection"), have_brk = root.has("breakage");
+  if (!options.external_kernels || have_sel || have_brk) {
+    Kernels k;
+    std::string so, bo;
+    k.S_per_s = read_selection(root, cfg.grid, so);
+    k.b = read_breakage(root, cfg.grid, bo);
+    k.origin = so + "; " + bo;
+    cfg.kernels = std::move(k);
+  }
+  read_mill(root, cfg);
+  cfg.solver = read_solver(root);
+  return cfg;
+}
+
+}  // namespace
+
+MillConfig load_mill_config(const std::string& path, const MillConfigOptions& options) {
+  return from_doc(load_toml(path), options);
+}
+
+MillConfig parse_mill_config(const std::string& text, const std::string& file,
+                             const MillConfigOptions& options) {
+  return from_doc(parse_toml(text, file), options);
+}
+
+const char* mill_type_name(MillType t) {
+  switch (t) {
+    case MillType::batch:
+      return "batch";
+    case MillType::mixers:
+      return "mixers";
+    case MillType::circuit:
+      return "circuit";
+    case MillType::vertical_spindle:
+      return "vertical_spindle";
+  }
+  return "?";
+}
+
+}  // namespace pulvis::pbm

@@ -1,0 +1,68 @@
+#pragma once
+// The mill TOML file (docs/mill_pbm.md): the ONLY place that reads it. Everything is validated
+// here (types, ranges, unknown keys, files it names) and turned into plain SI structs, so that the
+// physics never sees TOML and a run never starts on bad input.
+#include <Eigen/Dense>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pbm/classifier.hpp"
+#include "pbm/residence.hpp"
+#include "pbm/size_grid.hpp"
+#include "pbm/solver_options.hpp"
+#include "pbm/vertical_spindle_mill.hpp"
+
+namespace pulvis::pbm {
+
+/// Selection rates and breakage matrix on the config's grid: the two kernels of MODEL.md §3.2.
+/// They come from [selection]/[breakage] today and from coupling (issue 5: a [kernels] section or
+/// `--kernels FILE`) later; run_mill takes them separately so either source plugs in.
+struct Kernels {
+  Eigen::VectorXd S_per_s;  ///< S_i (1/s), sink 0
+  Eigen::MatrixXd b;        ///< b(i, j), columns of non-sink classes sum to 1
+  std::string origin;       ///< one line saying where they came from (for the summary and files)
+};
+
+enum class MillType { batch, mixers, circuit, vertical_spindle };
+
+struct MillConfig {
+  std::string file;  ///< config path as given
+  std::string text;  ///< raw TOML text (provenance)
+
+  SizeGrid grid;
+  Eigen::VectorXd feed;              ///< feed mass fractions per class, sum 1
+  std::string feed_origin;           ///< "mono_class 1", "psd file.csv", "rosin_rammler ..."
+  double feed_lumped_above_top = 0;  ///< feed mass coarser than the grid top, put in class 1
+
+  std::optional<Kernels> kernels;  ///< from [selection]/[breakage]; absent only if external
+
+  MillType type = MillType::batch;
+  std::vector<double> times_s;           ///< batch output times; vertical_spindle start-up times
+  ResidenceTime residence{};             ///< mixers, circuit
+  std::optional<Classifier> classifier;  ///< circuit, vertical_spindle
+  VerticalSpindleMill vsm{};             ///< vertical_spindle
+  StartupState startup = StartupState::empty;
+
+  SolverOptions solver;
+};
+
+struct MillConfigOptions {
+  /// true when the kernels come from elsewhere (issue 5): [selection] and [breakage] become
+  /// optional (still validated if present).
+  bool external_kernels = false;
+};
+
+/// Reads and validates PATH. Throws pulvis::InputError (file, dotted key, value, expectation)
+/// for every problem, including unreadable or malformed files and files it refers to.
+MillConfig load_mill_config(const std::string& path, const MillConfigOptions& options = {});
+
+/// The same from TEXT, as if read from FILE (relative paths resolve against FILE's directory).
+MillConfig parse_mill_config(const std::string& text, const std::string& file,
+                             const MillConfigOptions& options = {});
+
+/// "batch", "mixers", "circuit", "vertical_spindle".
+const char* mill_type_name(MillType t);
+
+}  // namespace pulvis::pbm

@@ -1,0 +1,296 @@
+#include "pbm/mill_output.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "common/atomic_file.hpp"
+#include "common/error.hpp"
+#include "common/h5_file.hpp"
+#include "common/toml_util.hpp"
+
+namespace pulvis::pbm {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kUm = 1e-6;
+
+std::string num(double v, int precision = 15) {
+  std::ostringstream s;
+  s << std::setprecision(precision) << v;
+  return s.str();
+}
+
+std::string um_or_na(const std::optional<double>& x_m, int width) {
+  std::ostringstream s;
+  if (x_m)
+    s << std::setw(width) << std::fixed << std::setprecision(2) << *x_m / kUm;
+  else
+    s << std::setw(width) << "n/a";
+  return s.str();
+}
+
+std::string json_escape(const std::string& in) {
+  std::string out;
+  for (unsigned char ch : in) {
+    switch (ch) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (ch < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", ch);
+          out += buf;
+        } else {
+          out += static_cast<char>(ch);
+        }
+    }
+  }
+  return out;
+}
+
+std::vector<double> to_std(const Eigen::VectorXd& v) {
+  return {v.data(), v.data() + v.size()};
+}
+
+// Passing at each class's upper size, coarsest first (the order of psd.csv).
+std::vector<double> cum_passing_by_class(const Eigen::VectorXd& w) {
+  std::vector<double> p(static_cast<std::size_t>(w.size()));
+  double finer = 0, total = w.sum();
+  for (Eigen::Index i = w.size(); i-- > 0;) {
+    finer += w[i];
+    p[static_cast<std::size_t>(i)] = std::min(1.0, std::max(0.0, finer / total));
+  }
+  return p;
+}
+
+}  // namespace
+
+std::string time_label(const MillOutput& out) {
+  return out.time_s ? format_number(*out.time_s / 60.0) : std::string("steady");
+}
+
+void write_psd_csv(const fs::path& path, const SizeGrid& grid, const MillResult& r) {
+  write_file_atomically(path, [&](std::ostream& o) {
+    o << kPsdCsvHeader << '\n';
+    for (const auto& out : r.outputs) {
+      std::string t = time_label(out);
+      auto cum = cum_passing_by_class(out.mass_fraction);
+      for (std::size_t i = 0; i < grid.size(); ++i)
+        o << t << ',' << i + 1 << ',' << num(grid.upper_m_of(i) / kUm, 10) << ','
+          << num(grid.lower_m_of(i) / kUm, 10) << ','
+          << num(out.mass_fraction[static_cast<Eigen::Index>(i)]) << ',' << num(cum[i]) << '\n';
+    }
+  });
+}
+
+void write_result_h5(const fs::path& path, const MillConfig& cfg, const Kernels& k,
+                     const MillResult& r, const RunInfo& info,
+                     const std::optional<PsdComparison>& comparison,
+                     const std::optional<MeasuredPsd>& measured) {
+  write_path_atomically(path, [&](const fs::path& tmp) {
+    auto f = H5File::create(tmp.string());
+    const std::size_t n = cfg.grid.size();
+    std::vector<double> upper(n), lower(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      upper[i] = cfg.grid.upper_m_of(i) / kUm;
+      lower[i] = cfg.grid.lower_m_of(i) / kUm;
+    }
+    f.write("grid/upper_um", upper);
+    f.write("grid/lower_um", lower);
+    f.set_attr("grid", "ratio", cfg.grid.ratio);
+    f.write("feed/mass_fraction", to_std(cfg.feed));
+    f.set_attr("feed", "origin", cfg.feed_origin);
+    f.set_attr("feed", "lumped_above_top", cfg.feed_lumped_above_top);
+    f.write("kernels/S_per_s", to_std(k.S_per_s));
+    std::vector<double> b(n * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) b[i * n + j] = k.b(Eigen::Index(i), Eigen::Index(j));
+    f.write("kernels/b", b, {n, n});
+    f.set_attr("kernels", "origin", k.origin);
+
+    std::vector<double> times_min;
+    for (std::size_t o = 0; o < r.outputs.size(); ++o) {
+      const auto& out = r.outputs[o];
+      std::string g = "outputs/" + std::to_string(o);
+      f.write(g + "/mass_fraction", to_std(out.mass_fraction));
+      f.write(g + "/cum_passing", cum_passing_by_class(out.mass_fraction));
+      if (out.flow_kg_s) f.write(g + "/flow_kg_s", to_std(*out.flow_kg_s));
+      f.set_attr(g, "time", time_label(out));
+      if (out.time_s) f.set_attr(g, "time_min", *out.time_s / 60.0);
+      times_min.push_back(out.time_s ? *out.time_s / 60.0 : std::nan(""));
+    }
+    f.write("outputs/time_min", times_min);  // NaN marks a steady state
+    f.set_attr("/", "program", info.program);
+    f.set_attr("/", "version", info.version);
+    f.set_attr("/", "command_line", info.command_line);
+    f.set_attr("/", "config_path", cfg.file);
+    f.set_attr("/", "config_text", cfg.text);
+    f.set_attr("/", "mill_type", std::string(mill_type_name(cfg.type)));
+    for (const auto& [name, v] : r.scalars) f.set_attr("/", name, v);
+    if (comparison) {
+      const auto& c = *comparison;
+      std::vector<double> s_um;
+      for (double x : c.sieve_m) s_um.push_back(x / kUm);
+      f.write("compare/size_um", s_um);
+      f.write("compare/measured_pct", c.measured_pct);
+      f.write("compare/model_pct", c.model_pct);
+      f.write("compare/diff_pct", c.diff_pct);
+      f.set_attr("compare", "rmse_pct", c.rmse_pct);
+      f.set_attr("compare", "max_abs_diff_pct", c.max_abs_diff_pct);
+      f.set_attr("compare", "max_diff_size_um", c.max_diff_size_m / kUm);
+      f.set_attr("compare", "diff_passing_75um_pct", c.diff_passing_75_pct);
+      f.set_attr("compare", "diff_passing_300um_pct", c.diff_passing_300_pct);
+      if (measured) {
+        f.set_attr("compare", "measured_file", measured->file);
+        f.set_attr("compare", "measured_source", measured->source);
+      }
+    }
+  });
+}
+
+void write_run_json(const fs::path& path, const MillConfig& cfg, const MillResult& r,
+                    const RunInfo& info, const std::optional<std::string>& measured_path) {
+  write_file_atomically(path, [&](std::ostream& o) {
+    o << "{\n";
+    o << "  \"program\": \"" << json_escape(info.program) << "\",\n";
+    o << "  \"version\": \"" << json_escape(info.version) << "\",\n";
+    o << "  \"command_line\": \"" << json_escape(info.command_line) << "\",\n";
+    o << "  \"config_path\": \"" << json_escape(cfg.file) << "\",\n";
+    o << "  \"config_text\": \"" << json_escape(cfg.text) << "\",\n";
+    o << "  \"mill_type\": \"" << mill_type_name(cfg.type) << "\",\n";
+    o << "  \"compare_path\": ";
+    if (measured_path)
+      o << '"' << json_escape(*measured_path) << '"';
+    else
+      o << "null";
+    o << ",\n";
+    o << "  \"scalars\": {";
+    for (std::size_t k = 0; k < r.scalars.size(); ++k)
+      o << (k ? ", " : "") << "\"" << json_escape(r.scalars[k].first)
+        << "\": " << num(r.scalars[k].second);
+    o << "}\n}\n";
+  });
+}
+
+void write_compare_csv(const fs::path& path, const PsdComparison& c) {
+  write_file_atomically(path, [&](std::ostream& o) {
+    o << "size_um,measured_pct,model_pct,diff_pct\n";
+    for (std::size_t k = 0; k < c.sieve_m.size(); ++k)
+      o << num(c.sieve_m[k] / kUm, 10) << ',' << num(c.measured_pct[k], 10) << ','
+        << num(c.model_pct[k], 10) << ',' << num(c.diff_pct[k], 10) << '\n';
+  });
+}
+
+std::string write_compare_plot(const fs::path& path, const CumulativePsd& model,
+                               const PsdComparison& c, const std::string& title) {
+  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0)
+    return "gnuplot not found: " + path.string() + " not written (compare.csv has the data)";
+  const std::string pid = std::to_string(::getpid());
+  const fs::path script = path.string() + ".gp.tmp-" + pid;
+  std::string failure;
+  for (const char* terminal : {"pngcairo size 900,600", "png size 900,600"}) {
+    try {
+      write_path_atomically(path, [&](const fs::path& tmp_png) {
+        {
+          std::ofstream s(script);
+          s << "set terminal " << terminal << "\n";
+          s << "set output '" << tmp_png.string() << "'\n";
+          s << "set title \"" << json_escape(title) << "\" noenhanced\n";
+          s << "set logscale x\nset xlabel 'size (um)'\nset ylabel 'cumulative passing (%)'\n";
+          s << "set yrange [0:100]\nset grid\nset key left top\n";
+          s << "$model << EOD\n";
+          for (std::size_t k = 0; k < model.size_m.size(); ++k)
+            s << num(model.size_m[k] / kUm, 10) << ' ' << num(100 * model.passing[k], 10) << '\n';
+          s << "EOD\n$measured << EOD\n";
+          for (std::size_t k = 0; k < c.sieve_m.size(); ++k)
+            s << num(c.sieve_m[k] / kUm, 10) << ' ' << num(c.measured_pct[k], 10) << '\n';
+          s << "EOD\n";
+          s << "plot $model using 1:2 with linespoints lw 2 pt 7 ps 0.5 title 'model', "
+               "$measured using 1:2 with points pt 5 ps 1.5 title 'measured'\n";
+          if (!s) throw RuntimeError("cannot write the gnuplot script " + script.string());
+        }
+        std::string cmd = "gnuplot '" + script.string() + "' >/dev/null 2>&1";
+        int status = std::system(cmd.c_str());
+        if (status != 0 || !fs::exists(tmp_png))
+          throw RuntimeError(std::string("gnuplot failed with terminal ") + terminal);
+      });
+      std::error_code ec;
+      fs::remove(script, ec);
+      return "";
+    } catch (const RuntimeError& e) {
+      failure = e.what();
+    }
+  }
+  std::error_code ec;
+  fs::remove(script, ec);
+  return failure + ": " + path.string() + " not written (compare.csv has the data)";
+}
+
+std::string summary_table(const SizeGrid& grid, const MillResult& r) {
+  std::ostringstream s;
+  s << std::setw(10) << "time_min" << std::setw(12) << "d50 (um)" << std::setw(12) << "d80 (um)"
+    << std::setw(14) << "% < 75 um" << std::setw(14) << "% < 300 um" << '\n';
+  for (const auto& out : r.outputs) {
+    auto psd = cumulative_from_fractions(grid, out.mass_fraction);
+    s << std::setw(10) << time_label(out) << um_or_na(size_at_passing(psd, 0.5), 12)
+      << um_or_na(size_at_passing(psd, 0.8), 12) << std::setw(14) << std::fixed
+      << std::setprecision(2) << percent_passing_75um(psd) << std::setw(14)
+      << percent_passing_300um(psd) << '\n';
+    s.unsetf(std::ios::fixed);
+  }
+  return s.str();
+}
+
+std::string comparison_report(const PsdComparison& c, const std::string& measured_file) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2);
+  s << "comparison with " << measured_file << " (" << c.sieve_m.size() << " sieves):\n";
+  s << "  RMSE                 " << c.rmse_pct << " percentage points\n";
+  s << "  largest deviation    " << c.max_diff_signed_pct << " points at "
+    << c.max_diff_size_m / kUm << " um (model - measured)\n";
+  s << "  % passing 75 um      model " << c.model_passing_75_pct << ", measured "
+    << c.measured_passing_75_pct << ", diff " << c.diff_passing_75_pct << '\n';
+  s << "  % passing 300 um     model " << c.model_passing_300_pct << ", measured "
+    << c.measured_passing_300_pct << ", diff " << c.diff_passing_300_pct << '\n';
+  s << "  d50 (um)             model" << um_or_na(c.model_d50_m, 9) << ", measured"
+    << um_or_na(c.measured_d50_m, 9) << '\n';
+  s << "  d80 (um)             model" << um_or_na(c.model_d80_m, 9) << ", measured"
+    << um_or_na(c.measured_d80_m, 9) << '\n';
+  auto rr = [&](const std::optional<RosinRammlerFit>& f) {
+    std::ostringstream t;
+    t << std::fixed << std::setprecision(2);
+    if (!f) return std::string("n/a");
+    t << "x' = " << f->x_prime_m / kUm;
+    if (std::isfinite(f->x_prime_se_m)) t << " +- " << f->x_prime_se_m / kUm;
+    t << " um, n = " << std::setprecision(3) << f->n;
+    if (std::isfinite(f->n_se)) t << " +- " << f->n_se;
+    t << " (" << f->points << " points)";
+    return t.str();
+  };
+  s << "  Rosin-Rammler model     " << rr(c.model_rr) << '\n';
+  s << "  Rosin-Rammler measured  " << rr(c.measured_rr) << '\n';
+  return s.str();
+}
+
+}  // namespace pulvis::pbm
