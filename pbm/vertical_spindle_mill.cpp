@@ -74,7 +74,9 @@ VsmSteady solve_vsm_steady(const Eigen::VectorXd& S, const Eigen::MatrixXd& b, c
   if (!(h_lo <= 0)) {
     std::ostringstream o;
     o << "vertical spindle mill: no self-consistent grinding-zone residence time in (0, " << tau_max
-      << "] s (circulating load grows without bound as tau falls)";
+      << "] s: the circulating load grows faster than 1/tau as tau falls, i.e. the "
+      << "grinding-zone hold-up " << mill.holdup_kg << " kg is too small to grind "
+      << mill.throughput_kg_s << " kg/s at these breakage rates";
     throw pulvis::RuntimeError(o.str());
   }
   // Bisection on the bracket [lo, hi]: robust, and each step costs one mill solve.
