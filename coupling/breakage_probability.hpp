@@ -1,0 +1,69 @@
+#pragma once
+// Breakage probability of Vogel & Peukert (2003), MODEL.md §2:
+//   P(x, W_m) = 1 - exp(-f_Mat x k (W_m - W_m,min)),  x W_m,min = C (size-independent),
+// so P = 0 for W_m <= C / x. Maximum-likelihood fit of (f_Mat, C) to broken/unbroken impacts
+// (binomial likelihood), standard errors from the observed Fisher information and 95 %
+// profile-likelihood intervals; per-cell binomial confidence intervals (Wilson, Clopper-Pearson).
+// Units: f_Mat in kg/(J m), C = x_w_min in J m/kg, x in m, W_m in J/kg.
+#include <cstddef>
+#include <vector>
+
+#include "coupling/impact_outcome.hpp"
+
+namespace pulvis::coupling {
+
+/// P(x, W_m) for k impacts; 0 when W_m <= x_w_min / x.
+double breakage_probability(double size_m, double W_J_per_kg, double f_mat_kg_per_J_m,
+                            double x_w_min_J_m_per_kg, double impacts = 1);
+
+/// Outcomes of the impacts at one (size, energy): n trials of k impacts each, `broken` broke.
+struct ProbabilityCell {
+  double size_m = 0;
+  double W_J_per_kg = 0;
+  double impacts = 1;  ///< k per trial (1 per DEM impact)
+  int n = 0;
+  int broken = 0;
+};
+
+/// Groups outcomes by (size, energy) (equal within 1e-9 relative), sorted by size then energy;
+/// k = 1 (one DEM impact per outcome).
+std::vector<ProbabilityCell> probability_cells(const std::vector<ImpactOutcome>& outcomes);
+
+struct BinomialInterval {
+  double low = 0, high = 1;
+};
+/// Wilson score interval for BROKEN of N at CONFIDENCE (two-sided). Throws std::invalid_argument
+/// unless 0 <= broken <= n, n >= 1, 0 < confidence < 1.
+BinomialInterval wilson_interval(int broken, int n, double confidence = 0.95);
+/// Exact Clopper-Pearson interval from beta quantiles (GSL): [0, .] for 0/n, [., 1] for n/n.
+BinomialInterval clopper_pearson_interval(int broken, int n, double confidence = 0.95);
+
+struct ProbabilityFit {
+  double f_mat_kg_per_J_m = 0;
+  double x_w_min_J_m_per_kg = 0;
+  /// Standard errors from the inverse observed Fisher information (analytic Hessian of the
+  /// negative log-likelihood at the optimum) and the correlation of the two estimates.
+  double f_mat_se = 0, x_w_min_se = 0, correlation = 0;
+  /// 95 % profile-likelihood intervals: where the profiled -ln L rises by chi2_1(0.95)/2 = 1.92.
+  /// The x_w_min interval is clipped at 0 (W_m,min >= 0) and then its low end is 0.
+  double f_mat_ci_low = 0, f_mat_ci_high = 0, x_w_min_ci_low = 0, x_w_min_ci_high = 0;
+  double neg_log_likelihood = 0;
+  std::size_t trials = 0;
+  /// True when the optimum sits at x_w_min = 0 (the data show no threshold): the SE of x_w_min
+  /// then describes a one-sided quantity and should be read with the profile interval.
+  bool x_w_min_at_bound = false;
+};
+
+/// Negative log-likelihood of CELLS under (f_mat, x_w_min): sum over cells of
+/// -broken ln P - (n - broken) ln(1 - P), up to the constant binomial coefficients.
+/// Infinite when a broken trial has P = 0.
+double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, double f_mat,
+                                   double x_w_min);
+
+/// Maximum-likelihood fit (GSL nmsimplex2 over ln f_Mat and a logistic transform of C in
+/// [0, C_max), C_max = smallest x W_m with a break, from several starts). Throws
+/// std::invalid_argument when the data cannot identify the parameters (no broken or no unbroken
+/// trial) and pulvis::RuntimeError when the minimizer fails.
+ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cells);
+
+}  // namespace pulvis::coupling
