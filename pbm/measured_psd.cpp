@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/error.hpp"
+#include "common/toml_util.hpp"  // format_number
 
 namespace pulvis::pbm {
 
@@ -102,11 +103,11 @@ MeasuredPsd parse_measured_psd(const std::string& text, const std::string& file)
     if (!size_um.empty() && !(*x > size_um.back()))
       throw InputError(
           file, where(line_no, "size_um"), cells[col_size],
-          "sizes strictly increasing (previous row " + std::to_string(size_um.back()) + " um)");
+          "sizes strictly increasing (previous row " + format_number(size_um.back()) + " um)");
     if (!pass_pct.empty() && *p < pass_pct.back())
       throw InputError(file, where(line_no, "cum_passing_pct"), cells[col_pass],
                        "passing non-decreasing with size (previous row " +
-                           std::to_string(pass_pct.back()) + " %)");
+                           format_number(pass_pct.back()) + " %)");
     size_um.push_back(*x);
     pass_pct.push_back(*p);
   }

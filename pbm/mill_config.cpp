@@ -91,7 +91,7 @@ Eigen::VectorXd read_selection(const TomlTable& root, const SizeGrid& grid, std:
     s.check_keys({"model", "rates_per_min"});
     auto r = s.get_double_array("rates_per_min");
     if (r.size() != n && r.size() + 1 != n)
-      s.fail("rates_per_min", "(" + std::to_string(r.size()) + " values)",
+      s.fail("rates_per_min", std::to_string(r.size()) + " values",
              std::to_string(n) + " values (one per class, sink last and 0) or " +
                  std::to_string(n - 1) + " (sink omitted)");
     if (r.size() == n && r.back() != 0)
@@ -139,15 +139,14 @@ Eigen::MatrixXd read_breakage_table(const TomlTable& t, std::size_t n) {
   if (!node) t.fail("matrix", "", "an array of " + std::to_string(n) + " rows (missing)");
   const toml::array* rows = node->as_array();
   if (!rows || rows->size() != n)
-    t.fail("matrix", rows ? "(" + std::to_string(rows->size()) + " rows)" : "(not an array)",
+    t.fail("matrix", rows ? std::to_string(rows->size()) + " rows" : std::string("(not an array)"),
            "an array of " + std::to_string(n) + " rows of " + std::to_string(n) +
                " numbers: b(i, j), row i = destination class, column j = broken class");
   Eigen::MatrixXd b(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i) {
     const toml::array* row = (*rows)[i].as_array();
     if (!row || row->size() != n)
-      t.fail("matrix", "(row " + std::to_string(i + 1) + ")",
-             std::to_string(n) + " numbers per row");
+      t.fail("matrix", "row " + std::to_string(i + 1), std::to_string(n) + " numbers per row");
     for (std::size_t j = 0; j < n; ++j) {
       const toml::node& e = (*row)[j];
       double v;
@@ -156,8 +155,7 @@ Eigen::MatrixXd read_breakage_table(const TomlTable& t, std::size_t n) {
       else if (auto y = e.as_floating_point())
         v = y->get();
       else
-        t.fail("matrix",
-               "(row " + std::to_string(i + 1) + ", column " + std::to_string(j + 1) + ")",
+        t.fail("matrix", "row " + std::to_string(i + 1) + ", column " + std::to_string(j + 1),
                "a number");
       b(Eigen::Index(i), Eigen::Index(j)) = v;
     }
