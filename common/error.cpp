@@ -1,15 +1,24 @@
 #include "common/error.hpp"
 
+#include <sstream>
+
 namespace pulvis {
 
 namespace {
+// Built with a stream: GCC 12 warns falsely (-Wrestrict) on chained std::string concatenation.
 std::string compose(const std::string& file, const std::string& key, const std::string& value,
                     const std::string& expected) {
-  std::string m = file.empty() ? std::string("input") : file;
-  if (!key.empty()) m += ": key '" + key + "'";
-  if (!value.empty()) m += " = " + value;
-  m += ": expected " + expected;
-  return m;
+  std::ostringstream m;
+  m << (file.empty() ? std::string("input") : file);
+  if (!key.empty()) m << ": key '" << key << "'";
+  if (!value.empty()) m << " = " << value;
+  m << ": expected " << expected;
+  return m.str();
+}
+std::string compose(const std::string& file, const std::string& message) {
+  std::ostringstream m;
+  m << (file.empty() ? std::string("input") : file) << ": " << message;
+  return m.str();
 }
 }  // namespace
 
@@ -19,7 +28,6 @@ InputError::InputError(std::string file, std::string key, std::string value, std
       key_(std::move(key)) {}
 
 InputError::InputError(std::string file, std::string message)
-    : std::runtime_error((file.empty() ? std::string("input") : file) + ": " + message),
-      file_(std::move(file)) {}
+    : std::runtime_error(compose(file, message)), file_(std::move(file)) {}
 
 }  // namespace pulvis
