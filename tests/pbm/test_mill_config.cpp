@@ -1,0 +1,159 @@
+// The mill config reader and runner end to end: unit conversions, tabulated kernels, classifier
+// tables, the external-kernels hook and the shipped examples. Truths: MODEL.md §3.5's check
+// values (computed independently), hand conversions, and the HGI table of MODEL.md §3.3.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "common/error.hpp"
+#include "pbm/mill_config.hpp"
+#include "pbm/mill_run.hpp"
+#include "pbm/psd.hpp"
+
+using namespace pulvis;
+using namespace pulvis::pbm;
+namespace fs = std::filesystem;
+
+namespace {
+// MODEL.md §3.5: 3 classes, S = (1, 0.5, 0) 1/s, b21 = 0.6, b31 = 0.4, b32 = 1, w(0) = (1,0,0).
+const char* kThreeClass = R"(
+[grid]
+top_size_um = 1000
+ratio = 2
+classes = 3
+[feed]
+mono_class = 1
+[selection]
+model = "table"
+rates_per_min = [60, 30, 0]
+[breakage]
+model = "table"
+matrix = [[0, 0, 0], [0.6, 0, 0], [0.4, 1, 0]]
+[mill]
+type = "batch"
+times_min = [0, 0.016666666666666666]
+[solver]
+method = "%METHOD%"
+rtol = 1e-10
+atol = 1e-14
+)";
+
+std::string with(std::string text, const std::string& from, const std::string& to) {
+  auto p = text.find(from);
+  REQUIRE(p != std::string::npos);
+  return text.replace(p, from.size(), to);
+}
+}  // namespace
+
+TEST_CASE("config: tabulated kernels and minutes reproduce MODEL.md's 3-class check values") {
+  for (const char* method : {"bdf", "exact"}) {
+    auto cfg = parse_mill_config(with(kThreeClass, "%METHOD%", method), "three.toml");
+    REQUIRE(cfg.kernels.has_value());
+    CHECK(cfg.kernels->S_per_s[0] == Approx(1.0));  // 60 1/min = 1 1/s
+    CHECK(cfg.times_s[1] == Approx(1.0));           // 1/60 min = 1 s
+    auto r = run_mill(cfg, *cfg.kernels);
+    REQUIRE(r.outputs.size() == 2);
+    const auto& w = r.outputs[1].mass_fraction;
+    // Check values are given to 6 decimals.
+    CHECK(w[0] == Approx(0.367879).margin(1e-6));
+    CHECK(w[1] == Approx(0.286381).margin(1e-6));
+    CHECK(w[2] == Approx(0.345739).margin(1e-6));
+  }
+}
+
+TEST_CASE("config: the selection table may omit the sink; bad tables are input errors") {
+  std::string t = with(kThreeClass, "%METHOD%", "exact");
+  auto cfg = parse_mill_config(with(t, "[60, 30, 0]", "[60, 30]"), "x.toml");
+  CHECK(cfg.kernels->S_per_s[2] == 0.0);
+  CHECK_THROWS_AS(parse_mill_config(with(t, "[60, 30, 0]", "[60, 30, 5]"), "x.toml"), InputError);
+  CHECK_THROWS_AS(parse_mill_config(with(t, "[60, 30, 0]", "[60, -1, 0]"), "x.toml"), InputError);
+  // A column summing to 0.9 loses mass: rejected, naming the key.
+  try {
+    (void)parse_mill_config(with(t, "[0.4, 1, 0]", "[0.3, 1, 0]"), "x.toml");
+    FAIL("no throw");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("breakage.matrix") != std::string::npos);
+  }
+  CHECK_THROWS_AS(parse_mill_config(with(t, "[0.4, 1, 0]]", "[0.4, 1]]"), "x.toml"), InputError);
+}
+
+TEST_CASE("config: HGI breakage equals the Austin parameters of MODEL.md's table row") {
+  std::string base = with(kThreeClass, "%METHOD%", "exact");
+  std::string hgi = with(base, "model = \"table\"\nmatrix = [[0, 0, 0], [0.6, 0, 0], [0.4, 1, 0]]",
+                         "model = \"hgi\"\nhgi = 55");
+  std::string austin =
+      with(base, "model = \"table\"\nmatrix = [[0, 0, 0], [0.6, 0, 0], [0.4, 1, 0]]",
+           "model = \"austin\"\nphi = 0.50\ngamma = 1.095\nbeta = 5");
+  auto a = parse_mill_config(hgi, "h.toml");
+  auto b = parse_mill_config(austin, "a.toml");
+  CHECK((a.kernels->b - b.kernels->b).cwiseAbs().maxCoeff() < 1e-14);
+}
+
+TEST_CASE("config: vertical spindle units, classifier table file, external kernels") {
+  const fs::path dir = fs::temp_directory_path() / "pulvis_test_mill_config_vsm";
+  fs::create_directories(dir);
+  {
+    std::ofstream t(dir / "cls.csv");
+    t << "# test table\nsize_um,returned_fraction\n50,0.1\n200,0.9\n";
+  }
+  std::string text = R"(
+[grid]
+top_size_um = 4000
+ratio = 1.4142135623731
+classes = 16
+[feed]
+rosin_rammler = { x63_um = 1000, n = 1.0 }
+[mill]
+type = "vertical_spindle"
+throughput_t_per_h = 36
+holdup_kg = 500
+residence = "mixers_in_series"
+n_mixers = 2
+[classifier]
+model = "table"
+table = "cls.csv"
+bypass = 0.05
+)";
+  {
+    std::ofstream c(dir / "vsm.toml");
+    c << text;
+  }
+  MillConfigOptions ext;
+  ext.external_kernels = true;
+  auto cfg = load_mill_config((dir / "vsm.toml").string(), ext);
+  CHECK_FALSE(cfg.kernels.has_value());
+  CHECK(cfg.vsm.throughput_kg_s == Approx(10.0));  // 36 t/h = 36000 kg / 3600 s
+  CHECK(cfg.vsm.holdup_kg == 500);
+  CHECK(cfg.vsm.n_mixers == 2);
+  REQUIRE(cfg.classifier.has_value());
+  REQUIRE(cfg.classifier->table_size_m.size() == 2);
+  CHECK(cfg.classifier->table_size_m[0] == Approx(50e-6).epsilon(1e-15));
+  CHECK(cfg.classifier->table_size_m[1] == Approx(200e-6).epsilon(1e-15));
+  CHECK(cfg.classifier->table_returned[1] == 0.9);
+  CHECK(cfg.feed.sum() == Approx(1.0).epsilon(1e-14));
+  CHECK(cfg.feed_lumped_above_top == Approx(std::exp(-4.0)).epsilon(1e-12));
+  // Without the option the kernels are required.
+  CHECK_THROWS_AS(load_mill_config((dir / "vsm.toml").string()), InputError);
+
+  // External kernels plug into run_mill: no breakage at all (S = 0) leaves the feed unground, so
+  // at steady state the product is the feed (mass balance) whatever the classifier.
+  Kernels k{Eigen::VectorXd::Zero(16), Eigen::MatrixXd::Zero(16, 16), "test: no breakage"};
+  for (int j = 0; j + 1 < 16; ++j) k.b(j + 1, j) = 1.0;
+  // With S = 0 nothing coarse can leave except through the classifier's 1 - c, which is > 0
+  // for every size (bypass 0.05, table <= 0.9), so a steady state exists.
+  auto r = run_mill(cfg, k);
+  CHECK((r.outputs.back().mass_fraction - cfg.feed).cwiseAbs().maxCoeff() < 1e-9);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("config: every shipped example reads and validates") {
+  for (const char* name : {"batch", "mixers", "circuit", "vertical_spindle"}) {
+    auto path = std::string(PULVIS_SOURCE_DIR) + "/data/mills/" + name + ".toml";
+    INFO(path);
+    auto cfg = load_mill_config(path);
+    CHECK(std::string(mill_type_name(cfg.type)) == name);
+    CHECK(cfg.feed.sum() == Approx(1.0).epsilon(1e-12));
+  }
+}
