@@ -1,0 +1,886 @@
+#include "dem/bed.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/atomic_file.hpp"
+#include "common/error.hpp"
+#include "common/progress.hpp"
+#include "common/version.hpp"
+#include "dem/fragments.hpp"
+#include "dem/packing_rng.hpp"
+
+namespace pulvis::dem {
+namespace {
+
+// Random close packing of equal spheres (Scott & Kilgour 1969): the densest random arrangement of
+// the agglomerates themselves, so a bed denser than 0.64·φ_agglomerate needs crushed parents.
+constexpr double kRandomClosePacking = 0.64;
+// Placement density of the parents' bounding spheres: well below the random-sequential-addition
+// jamming limit (≈0.38), so the insertion never stalls; denser beds are reached by compression.
+constexpr double kPlacementFraction = 0.25;
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+std::string json_string(const std::string& in) {
+  std::string o = "\"";
+  for (char c : in) {
+    switch (c) {
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+
+std::string json_num(double v) {
+  return std::isfinite(v) ? num(v) : "null";
+}
+
+Packing tile(const Packing& p, int nx, int ny, int nz) {
+  const auto L = *p.box_m;
+  Packing out;
+  out.box_m = std::array<double, 3>{nx * L[0], ny * L[1], nz * L[2]};
+  for (int a = 0; a < nx; ++a)
+    for (int b = 0; b < ny; ++b)
+      for (int c = 0; c < nz; ++c)
+        for (std::size_t i = 0; i < p.size(); ++i) {
+          out.center_m.push_back({p.center_m[i][0] + a * L[0], p.center_m[i][1] + b * L[1],
+                                  p.center_m[i][2] + c * L[2]});
+          out.radius_m.push_back(p.radius_m[i]);
+        }
+  return out;
+}
+
+/// Number of parents per class: proportional to mass fraction / D³ (equal mass per size needs
+/// (D_big/D_small)³ more small parents), largest remainder, at least one per class.
+std::vector<int> allocate_parents(const std::vector<BedFeedClass>& feed, int total) {
+  const std::size_t k = feed.size();
+  std::vector<double> q(k);
+  double sum = 0;
+  for (std::size_t c = 0; c < k; ++c) {
+    q[c] = feed[c].mass_fraction / std::pow(feed[c].diameter_m, 3);
+    sum += q[c];
+  }
+  std::vector<int> n(k, 1);
+  const int free_count = total - static_cast<int>(k);
+  std::vector<double> ideal(k);
+  int given = 0;
+  for (std::size_t c = 0; c < k; ++c) {
+    ideal[c] = std::max(0.0, total * q[c] / sum - 1.0);
+    const int f = std::min(free_count - given, static_cast<int>(std::floor(ideal[c])));
+    n[c] += f;
+    given += f;
+  }
+  std::vector<std::size_t> order(k);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return ideal[a] - std::floor(ideal[a]) > ideal[b] - std::floor(ideal[b]);
+  });
+  for (std::size_t o = 0; given < free_count; o = (o + 1) % k, ++given) ++n[order[o]];
+  return n;
+}
+
+/// Min-image distance in a cube of edge L.
+double cube_distance(const Vec3& a, const Vec3& b, double L) {
+  Vec3 d = a - b;
+  for (int k = 0; k < 3; ++k) d[k] -= L * std::round(d[k] / L);
+  return d.norm();
+}
+
+}  // namespace
+
+const char* to_string(BedLoading l) {
+  switch (l) {
+    case BedLoading::shear:
+      return "shear";
+    case BedLoading::compression:
+      return "compression";
+    case BedLoading::shear_servo:
+      return "shear_servo";
+  }
+  return "?";
+}
+
+void validate(const BedSpec& s, const std::string& src) {
+  try {
+    validate(s.material);
+    validate(s.bond);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(src, "material", "", e.what());
+  }
+  auto req = [&](bool ok, const char* key, double v, const std::string& expected) {
+    if (!ok) throw InputError(src, key, num(v), expected);
+  };
+  req(!s.feed.empty(), "feed.sizes_mm", 0, "at least one feed size");
+  for (std::size_t i = 0; i < s.feed.size(); ++i) {
+    req(s.feed[i].diameter_m > 0 && std::isfinite(s.feed[i].diameter_m), "feed.sizes_mm",
+        s.feed[i].diameter_m * 1e3, "sizes > 0");
+    req(s.feed[i].mass_fraction > 0 && std::isfinite(s.feed[i].mass_fraction),
+        "feed.mass_fractions", s.feed[i].mass_fraction, "fractions > 0");
+    for (std::size_t j = 0; j < i; ++j)
+      req(s.feed[i].diameter_m != s.feed[j].diameter_m, "feed.sizes_mm", s.feed[i].diameter_m * 1e3,
+          "distinct sizes");
+    if (!s.packing_file)
+      req(s.feed[i].diameter_m >= 6 * s.sphere_radius_m, "feed.sizes_mm",
+          s.feed[i].diameter_m * 1e3, ">= 3 sphere diameters");
+  }
+  req(s.agglomerates >= static_cast<int>(s.feed.size()), "bed.agglomerates", s.agglomerates,
+      "at least one agglomerate per feed size");
+  req(s.class_ratio > 1 && s.class_ratio <= 4, "bed.class_ratio", s.class_ratio, "in (1, 4]");
+  req(s.solid_fraction > 0 && s.solid_fraction < kRandomClosePacking, "bed.solid_fraction",
+      s.solid_fraction,
+      "in (0, 0.64): above random close packing the agglomerates cannot fit uncrushed");
+  req(s.sphere_radius_m > 0, "agglomerates.sphere_radius_um", s.sphere_radius_m * 1e6, "> 0");
+  req(s.r_rel_fuzz >= 0 && s.r_rel_fuzz < 1, "agglomerates.r_rel_fuzz", s.r_rel_fuzz, "in [0, 1)");
+  req(s.strain_rate_1_s > 0 && std::isfinite(s.strain_rate_1_s), "loading.strain_rate_1_s",
+      s.strain_rate_1_s, "> 0");
+  req(s.end_strain > 0 && std::isfinite(s.end_strain), "loading.end_strain", s.end_strain, "> 0");
+  if (s.loading == BedLoading::compression)
+    req(s.end_strain < 1.5, "loading.end_strain", s.end_strain,
+        "a compressive log strain < 1.5 (the cell volume would shrink by more than e^1.5)");
+  if (s.loading == BedLoading::shear_servo)
+    req(s.confining_stress_Pa > 0, "loading.confining_stress_MPa", s.confining_stress_Pa * 1e-6,
+        "> 0 for shear_servo");
+  req(s.servo_gain > 0 && s.servo_gain <= 1, "loading.servo_gain", s.servo_gain, "in (0, 1]");
+  req(s.servo_max_rate_1_s >= 0, "loading.servo_max_rate_1_s", s.servo_max_rate_1_s, ">= 0");
+  req(s.confine_tolerance > 0 && s.confine_tolerance < 1, "loading.confine_tolerance",
+      s.confine_tolerance, "in (0, 1)");
+  req(s.confine_max_strain > 0, "loading.confine_max_strain", s.confine_max_strain, "> 0");
+  req(s.prep_strain_rate_1_s >= 0, "bed.prep_strain_rate_1_s", s.prep_strain_rate_1_s, ">= 0");
+  req(s.damping >= 0 && s.damping < 1, "run.damping", s.damping, "in [0, 1)");
+  req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
+  req(s.threads >= 1, "run.threads", s.threads, ">= 1");
+  req(s.servo_every >= 1, "run.servo_every", s.servo_every, ">= 1");
+  req(s.samples >= 2, "run.samples", s.samples, ">= 2");
+}
+
+// ---------------------------------------------------------------- packings
+
+Packing bed_source_packing(const BedSpec& s) {
+  Packing p;
+  double rmax = s.sphere_radius_m * (1 + s.r_rel_fuzz);
+  if (s.packing_file) {
+    const std::string& f = *s.packing_file;
+    const bool h5 = std::filesystem::path(f).extension() == ".h5";
+    p = h5 ? read_packing_h5(f) : read_packing_csv(f);
+    if (p.size() == 0) throw InputError(f, "the packing has no spheres");
+    if (!p.box_m)
+      throw InputError(f, "box_m", "", "a periodic packing (a `# box_m = Lx,Ly,Lz` line)");
+    rmax = *std::max_element(p.radius_m.begin(), p.radius_m.end());
+  } else {
+    PackingSpec ps;
+    ps.n_spheres = 4000;
+    ps.radius_m = s.sphere_radius_m;
+    ps.r_rel_fuzz = s.r_rel_fuzz;
+    ps.seed = s.packing_seed;
+    p = s.packing_cache_dir.empty() ? generate_packing(ps)
+                                    : load_or_generate(s.packing_cache_dir, ps);
+    if (!p.box_m) throw RuntimeError("bed: the generated packing has no periodic box");
+  }
+  // Crops of the largest size should come from distinct places: a box of at least 2·D.
+  double dmax = 0;
+  for (const auto& c : s.feed) dmax = std::max(dmax, c.diameter_m);
+  const double min_box = 2 * dmax + 4 * rmax;
+  int n[3];
+  for (int k = 0; k < 3; ++k)
+    n[k] = std::max(1, static_cast<int>(std::ceil(min_box / (*p.box_m)[k])));
+  if (n[0] * n[1] * n[2] > 1) p = tile(p, n[0], n[1], n[2]);
+  return p;
+}
+
+Packing quick_dense_packing(std::size_t n_spheres, double radius_m, std::uint64_t seed) {
+  PackingSpec ps;
+  ps.n_spheres = n_spheres;
+  ps.radius_m = radius_m;
+  ps.seed = seed;
+  ps.initial_solid_fraction = 0.25;
+  Packing loose = insert_random_spheres(ps);
+  const double L0 = (*loose.box_m)[0];
+  Particles parts;
+  Material m;
+  m.young_Pa = 1e8;
+  m.friction_deg = 0;  // frictionless: the densest random packing (≈0.64)
+  m.density_kg_m3 = 1300;
+  for (std::size_t i = 0; i < loose.size(); ++i)
+    parts.add_sphere(Vec3(loose.center_m[i][0], loose.center_m[i][1], loose.center_m[i][2]),
+                     loose.radius_m[i], m.density_kg_m3);
+  Simulation sim(std::move(parts), m, BondOptions{}, PeriodicCell::box(L0, L0, L0));
+  sim.set_damping(0.4);
+  const double dt = sim.time_step();
+  const double p_target = 3e-4 * m.young_Pa;
+  // Fast while dilute, slowing down as the mean stress approaches the target (a stress wave
+  // crosses the cell in ~100 steps; the rate near the end keeps the overshoot small).
+  const double r_max = 0.3 / (1500 * dt);
+  for (int it = 0; it < 400; ++it) {
+    const Mat3 s = sim.stress_Pa();
+    const double p = -s.trace() / 3;
+    if (p >= p_target) break;
+    const double rate = r_max * std::max(0.02, 1 - p / p_target);
+    sim.set_velocity_gradient(-rate * Mat3::Identity(), true);
+    sim.run(20);
+  }
+  sim.set_velocity_gradient(Mat3::Zero(), true);
+  sim.run(1000);
+  Packing out;
+  const Mat3& H = sim.cell().H();
+  out.box_m = std::array<double, 3>{H(0, 0), H(1, 1), H(2, 2)};
+  const auto& x = sim.particles().x;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const Vec3 w = sim.cell().wrap(x[i]);
+    out.center_m.push_back({w[0], w[1], w[2]});
+    out.radius_m.push_back(sim.particles().radius[i]);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- scene (MODEL §1.7, §1.8)
+
+BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_(spec) {
+  validate(spec_);
+  const std::string src = spec_.packing_file.value_or("bed spec");
+  if (source.size() == 0) throw InputError(src, "the source packing has no spheres");
+  const std::size_t nclass = spec_.feed.size();
+  const std::vector<int> count = allocate_parents(spec_.feed, spec_.agglomerates);
+
+  // ---- crops, largest class first (placed first) ----
+  struct Crop {
+    int size_class;
+    std::vector<Vec3> x;
+    std::vector<double> r;
+    double bound_m = 0, solid_m3 = 0;
+  };
+  std::vector<std::size_t> class_order(nclass);
+  std::iota(class_order.begin(), class_order.end(), 0);
+  std::stable_sort(class_order.begin(), class_order.end(), [&](std::size_t a, std::size_t b) {
+    return spec_.feed[a].diameter_m > spec_.feed[b].diameter_m;
+  });
+  std::vector<Crop> crops;
+  double rmax = 0, nominal_m3 = 0;
+  std::uint64_t parent_no = 0;
+  for (std::size_t c : class_order) {
+    for (int q = 0; q < count[c]; ++q, ++parent_no) {
+      const double D = spec_.feed[c].diameter_m;
+      Packing cp;
+      try {
+        cp = crop_sphere(source, D, mix_seed(spec_.seed, 0x63726f70ULL + parent_no));
+      } catch (const std::invalid_argument& e) {
+        throw InputError(
+            src, "feed.sizes_mm", num(D * 1e3),
+            std::string("a size whose crop fits the source packing (") + e.what() + ")");
+      }
+      if (cp.size() < 2)
+        throw InputError(src, "feed.sizes_mm", num(D * 1e3),
+                         "a size holding at least 2 spheres of the packing");
+      Crop k;
+      k.size_class = static_cast<int>(c);
+      Vec3 centroid = Vec3::Zero();
+      for (const auto& x : cp.center_m) centroid += Vec3(x[0], x[1], x[2]);
+      centroid /= static_cast<double>(cp.size());
+      for (std::size_t i = 0; i < cp.size(); ++i) {
+        k.x.push_back(Vec3(cp.center_m[i][0], cp.center_m[i][1], cp.center_m[i][2]) - centroid);
+        k.r.push_back(cp.radius_m[i]);
+        k.bound_m = std::max(k.bound_m, k.x.back().norm() + k.r.back());
+        k.solid_m3 += 4.0 / 3.0 * std::numbers::pi * std::pow(k.r.back(), 3);
+        rmax = std::max(rmax, k.r.back());
+      }
+      nominal_m3 += std::numbers::pi / 6 * D * D * D;
+      solid_volume_m3_ += k.solid_m3;
+      crops.push_back(std::move(k));
+    }
+  }
+  agg_phi_ = solid_volume_m3_ / nominal_m3;
+
+  // ---- the cell at the target solid fraction; the two input limits of issue 7 ----
+  target_volume_m3_ = solid_volume_m3_ / spec_.solid_fraction;
+  cell_edge_m_ = std::cbrt(target_volume_m3_);
+  double bound_max = 0;
+  for (const auto& k : crops) bound_max = std::max(bound_max, k.bound_m);
+  const double limit = kRandomClosePacking * agg_phi_;
+  if (!(spec_.solid_fraction < limit))
+    throw InputError(src, "bed.solid_fraction", num(spec_.solid_fraction),
+                     "below the packing limit 0.64 x (solid fraction inside the agglomerates " +
+                         num(agg_phi_) + ") = " + num(limit) +
+                         " (random close packing of uncrushed agglomerates)");
+  if (2 * bound_max > 0.5 * cell_edge_m_)
+    throw InputError(src, "feed.sizes_mm", num(2 * bound_max * 1e3),
+                     "agglomerates no larger than half the cell (cell edge " +
+                         num(cell_edge_m_ * 1e3) +
+                         " mm at this solid fraction, MODEL.md 1.7): more agglomerates or a "
+                         "lower solid_fraction");
+
+  // ---- random placement of the bounding spheres in a dilute cube (no bond between parents) ----
+  const double gap = 2 * rmax * (spec_.material.interaction_ratio - 1) * 1.5 + 0.05 * rmax;
+  double bound_vol = 0;
+  for (const auto& k : crops)
+    bound_vol += 4.0 / 3.0 * std::numbers::pi * std::pow(k.bound_m + 0.5 * gap, 3);
+  double Lp = std::max(cell_edge_m_, std::cbrt(bound_vol / kPlacementFraction));
+  Rng rng(mix_seed(spec_.seed, 0x706c616365ULL));
+  std::vector<Vec3> centre;
+  const std::size_t np = crops.size();
+  if (Lp > cell_edge_m_) {
+    // Too dense for random insertion: a jittered lattice (simple cubic or FCC, whichever spaces
+    // the sites wider) in the target cell needs no preparatory compression when it fits.
+    const double L = cell_edge_m_;
+    const int n_sc = static_cast<int>(std::ceil(std::cbrt(double(np)) - 1e-9));
+    const int n_fcc = static_cast<int>(std::ceil(std::cbrt(double(np) / 4) - 1e-9));
+    const double a_sc = L / n_sc, a_fcc = L / (n_fcc * std::numbers::sqrt2);
+    const double need = 2 * bound_max + gap;
+    const bool fcc = a_fcc > a_sc;
+    const double spacing = fcc ? a_fcc : a_sc;
+    if (spacing >= need) {
+      std::vector<Vec3> sites;
+      const int n = fcc ? n_fcc : n_sc;
+      const double c = L / n;
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+          for (int k = 0; k < n; ++k) {
+            const Vec3 o = c * Vec3(i + 0.25, j + 0.25, k + 0.25);
+            sites.push_back(o);
+            if (fcc) {
+              sites.push_back(o + 0.5 * c * Vec3(1, 1, 0));
+              sites.push_back(o + 0.5 * c * Vec3(1, 0, 1));
+              sites.push_back(o + 0.5 * c * Vec3(0, 1, 1));
+            }
+          }
+      for (std::size_t q = sites.size() - 1; q > 0; --q)  // Fisher-Yates with our own bits
+        std::swap(sites[q], sites[static_cast<std::size_t>(rng.uniform01() * double(q + 1))]);
+      const double jitter = 0.5 * (spacing - need);
+      for (std::size_t q = 0; q < np; ++q) {
+        Vec3 d;
+        do {
+          d = Vec3(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        } while (d.squaredNorm() > 1);
+        centre.push_back(sites[q] + jitter * d);
+      }
+      Lp = L;
+    }
+  }
+  for (std::size_t q = centre.size(); q < np; ++q) {
+    const auto& k = crops[q];
+    bool placed = false;
+    for (int attempt = 0; attempt < 200000 && !placed; ++attempt) {
+      const Vec3 c(rng.uniform(0, Lp), rng.uniform(0, Lp), rng.uniform(0, Lp));
+      bool ok = true;
+      for (std::size_t o = 0; o < centre.size() && ok; ++o)
+        ok = cube_distance(c, centre[o], Lp) >= k.bound_m + crops[o].bound_m + gap;
+      if (ok) {
+        centre.push_back(c);
+        placed = true;
+      }
+    }
+    if (!placed) throw RuntimeError("bed: random placement of the agglomerates failed");
+  }
+
+  Particles parts;
+  const double rho = spec_.material.density_kg_m3;
+  class_mass_kg_.assign(nclass, 0.0);
+  for (std::size_t q = 0; q < crops.size(); ++q) {
+    BedParent bp;
+    bp.size_class = crops[q].size_class;
+    bp.diameter_m = spec_.feed[bp.size_class].diameter_m;
+    bp.first_sphere = static_cast<int>(parts.size());
+    bp.spheres = static_cast<int>(crops[q].x.size());
+    for (std::size_t i = 0; i < crops[q].x.size(); ++i) {
+      const auto id =
+          parts.add_sphere(centre[q] + crops[q].x[i], crops[q].r[i], rho, static_cast<int>(q));
+      bp.mass_kg += parts.mass[id];
+    }
+    class_mass_kg_[bp.size_class] += bp.mass_kg;
+    total_mass_kg_ += bp.mass_kg;
+    parents_.push_back(bp);
+  }
+  sim_ = std::make_unique<Simulation>(std::move(parts), spec_.material, spec_.bond,
+                                      PeriodicCell::box(Lp, Lp, Lp));
+  bonds_initial_ = static_cast<long>(sim_->create_bonds());
+  const auto& group = sim_->particles().group;
+  for (const Bond& b : sim_->bonds()) {
+    if (group[b.i] != group[b.j])
+      throw RuntimeError("bed: a bond joins two agglomerates (placement gap too small)");
+    ++parents_[group[b.i]].bonds;
+  }
+  sim_->set_damping(spec_.damping);
+  sim_->set_threads(spec_.threads);
+  const double dt = spec_.dt_safety * sim_->critical_time_step();
+  if (!(dt < sim_->stability_limit()))
+    throw InputError(src, "run.dt_safety", num(spec_.dt_safety),
+                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
+                         num(sim_->stability_limit()) + " s (MODEL.md 1.6)");
+  sim_->set_time_step(dt);
+}
+
+double BedSimulation::solid_fraction() const {
+  return solid_volume_m3_ / sim_->cell().volume_m3();
+}
+
+double BedSimulation::mean_parent_size_m() const {
+  double s = 0;
+  for (const auto& p : parents_) s += p.mass_kg * p.diameter_m;
+  return s / total_mass_kg_;
+}
+
+void BedSimulation::servo_update(double target_syy_Pa, double max_rate, Mat3& L) {
+  // Stiffness servo (as Yade's PeriTriaxController): the affine stiffness of the unbonded
+  // contacts K_yy = (1/V)·Σ k_n·d²·n_y⁴ predicts dσ_yy/dε_yy; the cell strains by the fraction
+  // servo_gain of the strain that would cancel the error. The affine estimate is stiffer than
+  // the bed (non-affine relaxation), so the correction errs on the slow, stable side.
+  const Simulation& s = *sim_;
+  const Mat3 sigma = s.stress_Pa();
+  last_stress_ = sigma;
+  const auto& x = s.particles().x;
+  const PeriodicCell& cell = s.cell();
+  double K = 0;
+  auto add = [&](int i, int j, const Vec3i& k, double kn) {
+    const Vec3 r = x[j] - x[i] + cell.shift(k);
+    const double d2 = r.squaredNorm();
+    const double ny2 = r[1] * r[1] / d2;
+    K += kn * d2 * ny2 * ny2;
+  };
+  for (const Contact& c : s.contacts())
+    if (c.fn > 0) add(c.i, c.j, c.k, c.kn);
+  for (const Bond& b : s.bonds())
+    if (!b.intact && b.fn > 0) add(b.i, b.j, b.k, b.kn);
+  K /= cell.volume_m3();
+  const double err = sigma(1, 1) - target_syy_Pa;  // > 0: not compressed enough
+  const double interval = spec_.servo_every * s.time_step();
+  double rate = K > 0 ? -spec_.servo_gain * err / K / interval : (err > 0 ? -max_rate : max_rate);
+  rate = std::clamp(rate, -max_rate, max_rate);
+  L(1, 1) = rate;
+  sim_->set_velocity_gradient(L, true);
+}
+
+void BedSimulation::prepare(const std::function<void(double)>& progress) {
+  Simulation& s = *sim_;
+  const double dt = s.time_step();
+  const double V0 = s.cell().volume_m3();
+  const std::size_t events0 = s.broken_bond_events().size();
+  long steps = 0;
+  if (V0 > target_volume_m3_ * (1 + 1e-12)) {
+    // Isotropic compression, V_{k+1} = V_k·(1 - r·dt)³ (MODEL §1.7): fast while no two parents
+    // touch (the approach is free), at the loading rate from the first parent-parent contact.
+    const double slow = spec_.strain_rate_1_s;
+    const double fast = spec_.prep_strain_rate_1_s > 0 ? spec_.prep_strain_rate_1_s : 20 * slow;
+    // "Touching": the bed carries a mean stress of 1e-5·E (the unbonded contacts then overlap
+    // by ~1e-5 R); single grazing contacts of the random placement do not count.
+    auto parents_touch = [&] {
+      return -s.stress_Pa().trace() / 3 > 1e-5 * spec_.material.young_Pa;
+    };
+    bool touching = false;
+    double rate = fast;
+    s.set_velocity_gradient(-rate * Mat3::Identity(), true);
+    const double strain_total = std::log(V0 / target_volume_m3_) / 3;
+    while (true) {
+      const double left = std::log(s.cell().volume_m3() / target_volume_m3_) / 3;
+      if (left <= 0) break;
+      if (!touching && steps % 20 == 0 && parents_touch()) {
+        touching = true;
+        rate = std::min(rate, slow);
+        s.set_velocity_gradient(-rate * Mat3::Identity(), true);
+      }
+      if (left < rate * dt) {  // last step lands exactly on the target volume
+        const double r = (1 - std::pow(target_volume_m3_ / s.cell().volume_m3(), 1.0 / 3)) / dt;
+        s.set_velocity_gradient(-r * Mat3::Identity(), true);
+      }
+      s.step();
+      ++steps;
+      if (progress && steps % 200 == 0) progress(1 - left / strain_total);
+    }
+    s.set_velocity_gradient(Mat3::Zero(), true);
+  }
+  if (spec_.loading == BedLoading::shear_servo) {
+    const double p = spec_.confining_stress_Pa;
+    const double max_rate =
+        spec_.servo_max_rate_1_s > 0 ? spec_.servo_max_rate_1_s : spec_.strain_rate_1_s;
+    Mat3 L = Mat3::Zero();
+    double eyy = 0;
+    int within = 0;
+    confined_ = false;
+    while (std::abs(eyy) < spec_.confine_max_strain) {
+      servo_update(-p, max_rate, L);
+      within = std::abs(last_stress_(1, 1) + p) < spec_.confine_tolerance * p ? within + 1 : 0;
+      // Five evaluations in a row within tolerance: the bed holds the stress, not a transient.
+      if (within >= 5) {
+        confined_ = true;
+        break;
+      }
+      s.run(static_cast<std::size_t>(spec_.servo_every));
+      steps += spec_.servo_every;
+      eyy += L(1, 1) * spec_.servo_every * dt;
+      if (progress && steps % 200 < spec_.servo_every) progress(std::abs(eyy));
+    }
+    // Keep the servo's last rate: it is the start of the loading stage's servo.
+    servo_l_yy_ = L(1, 1);
+  }
+  steps_prep_ = steps;
+  bonds_broken_prep_ = static_cast<long>(s.broken_bond_events().size() - events0);
+}
+
+BedSample BedSimulation::sample() const {
+  const Simulation& s = *sim_;
+  BedSample r;
+  r.time_s = s.time();
+  r.strain = strain_;
+  r.stress_Pa = stress_n_ > 0 ? Mat3(stress_sum_ / stress_n_) : s.stress_Pa();
+  r.velocity_gradient = s.cell().velocity_gradient();
+  r.solid_fraction = solid_fraction();
+  const EnergyBook e = s.energy();
+  r.work_cell_J = e.work_by_cell - work_cell_start_J_;
+  r.work_stress_J = work_stress_J_;
+  r.kinetic_J = e.kinetic;
+  r.elastic_J = e.elastic_bonds + e.elastic_contacts;
+  r.dissipated_J = e.friction_dissipated + e.damping_dissipated + e.viscous_dissipated;
+  r.released_J = e.bond_released;
+  r.balance_error = e.balance_error();
+  const double p = -r.stress_Pa.trace() / 3;
+  r.inertial_number = p > 0 ? spec_.strain_rate_1_s * mean_parent_size_m() *
+                                  std::sqrt(spec_.material.density_kg_m3 / p)
+                            : std::numeric_limits<double>::quiet_NaN();
+  r.bonds_intact = static_cast<long>(s.bond_count());
+  const auto& ev = s.broken_bond_events();
+  for (std::size_t k = events_start_; k < ev.size(); ++k) {
+    r.broken_tension += ev[k].mode == BreakMode::tension;
+    r.broken_shear += ev[k].mode == BreakMode::shear;
+    r.broken_moment += ev[k].mode == BreakMode::moment;
+  }
+  r.coordination = 2.0 * static_cast<double>(s.contact_count()) / double(s.particles().size());
+  r.class_remaining_fraction = class_remaining_fraction();
+  return r;
+}
+
+void BedSimulation::load(const std::function<void(double)>& progress) {
+  Simulation& s = *sim_;
+  const auto wall0 = std::chrono::steady_clock::now();
+  const double dt = s.time_step();
+  const double rate = spec_.strain_rate_1_s;
+  const double max_rate = spec_.servo_max_rate_1_s > 0 ? spec_.servo_max_rate_1_s : rate;
+  events_start_ = s.broken_bond_events().size();
+  work_cell_start_J_ = s.energy().work_by_cell;  // before L: the mean-flow jump is input too
+  load_start_s_ = s.time();
+  strain_ = 0;
+  work_stress_J_ = 0;
+  Mat3 L = Mat3::Zero();
+  if (spec_.loading == BedLoading::compression)
+    L(2, 2) = -rate;
+  else
+    L(0, 1) = rate;
+  if (spec_.loading == BedLoading::shear_servo) L(1, 1) = servo_l_yy_;
+  s.set_velocity_gradient(L, true);
+  const long total =
+      std::max<long>(1, static_cast<long>(std::ceil(spec_.end_strain / (rate * dt))));
+  const long every = std::max<long>(1, total / spec_.samples);
+  samples_.clear();
+  stress_sum_.setZero();
+  stress_n_ = 0;
+  samples_.push_back(sample());
+  for (long k = 1; k <= total; ++k) {
+    s.step();
+    strain_ += rate * dt;
+    if (k % spec_.servo_every == 0) {
+      const double V = s.cell().volume_m3();
+      const Mat3 Lused = s.cell().velocity_gradient();
+      if (spec_.loading == BedLoading::shear_servo) {
+        servo_update(-spec_.confining_stress_Pa, max_rate, L);  // sets last_stress_
+      } else {
+        last_stress_ = s.stress_Pa();
+      }
+      // Stress power σ:L per volume over the interval (rectangle rule, MODEL §1.7).
+      work_stress_J_ += V * (last_stress_.cwiseProduct(Lused)).sum() * spec_.servo_every * dt;
+      stress_sum_ += last_stress_;
+      ++stress_n_;
+    }
+    if (k % every == 0 || k == total) {
+      samples_.push_back(sample());
+      stress_sum_.setZero();
+      stress_n_ = 0;
+      if (progress) progress(strain_);
+    }
+  }
+  steps_load_ = total;
+  wall_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+}
+
+std::vector<BedFragment> BedSimulation::fragments() const {
+  const Simulation& s = *sim_;
+  const auto& m = s.particles().mass;
+  const std::vector<int> id = fragment_ids(m.size(), s.intact_bonds());
+  const std::vector<double> fm = fragment_masses(id, m);
+  std::vector<int> spheres(fm.size(), 0), parent(fm.size(), -1);
+  const auto& group = s.particles().group;
+  for (std::size_t i = 0; i < id.size(); ++i) {
+    ++spheres[id[i]];
+    parent[id[i]] = group[i];  // no bond joins two parents, so a fragment has one parent
+  }
+  std::vector<BedFragment> out;
+  for (std::size_t f = 0; f < fm.size(); ++f) {
+    const BedParent& p = parents_[parent[f]];
+    out.push_back({parent[f], p.size_class, spheres[f], fm[f],
+                   fragment_size_m(fm[f], p.mass_kg, p.diameter_m)});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const BedFragment& a, const BedFragment& b) {
+    return a.parent != b.parent ? a.parent < b.parent : a.mass_kg > b.mass_kg;
+  });
+  return out;
+}
+
+std::vector<double> BedSimulation::class_remaining_fraction() const {
+  std::vector<double> rem(class_mass_kg_.size(), 0.0);
+  const double r = spec_.class_ratio;
+  for (const auto& f : fragments())
+    if (f.size_m > parents_[f.parent].diameter_m / r * (1 + 1e-12)) rem[f.size_class] += f.mass_kg;
+  for (std::size_t c = 0; c < rem.size(); ++c) rem[c] /= class_mass_kg_[c];
+  return rem;
+}
+
+BedResult BedSimulation::result() const {
+  const Simulation& s = *sim_;
+  BedResult r;
+  r.parents = parents_;
+  r.samples = samples_;
+  r.fragments = fragments();
+  r.spheres = s.particles().size();
+  r.bonds_initial = bonds_initial_;
+  r.bonds_broken_prep = bonds_broken_prep_;
+  const auto& ev = s.broken_bond_events();
+  for (std::size_t k = events_start_; k < ev.size(); ++k) {
+    r.broken_tension += ev[k].mode == BreakMode::tension;
+    r.broken_shear += ev[k].mode == BreakMode::shear;
+    r.broken_moment += ev[k].mode == BreakMode::moment;
+  }
+  r.total_mass_kg = total_mass_kg_;
+  r.cell_edge_m = cell_edge_m_;
+  r.agglomerate_solid_fraction = agg_phi_;
+  r.packing_limit = kRandomClosePacking * agg_phi_;
+  r.confined = confined_;
+  r.specific_energy_J_per_kg = samples_.empty() ? 0 : samples_.back().work_cell_J / total_mass_kg_;
+  r.dt_s = s.time_step();
+  r.steps = steps_load_;
+  r.steps_prep = steps_prep_;
+  r.wall_s = wall_s_;
+  r.particle_steps_per_s = wall_s_ > 0 ? double(r.spheres) * steps_load_ / wall_s_ : 0;
+  double m_min = 1e300;
+  for (double m : s.particles().mass) m_min = std::min(m_min, m);
+  double dmin = 1e300, mmin_parent = 0;
+  for (const auto& p : parents_)
+    if (p.diameter_m < dmin) {
+      dmin = p.diameter_m;
+      mmin_parent = p.mass_kg;
+    }
+  r.x_res_m = fragment_size_m(m_min, mmin_parent, dmin);
+
+  // ---- per class: selection fits and breakage distributions (MODEL §3.2, §1.9) ----
+  const double ratio = spec_.class_ratio;
+  constexpr int kBins = 12;  // classes below the parent's, the last one the sink
+  for (std::size_t c = 0; c < spec_.feed.size(); ++c) {
+    BedClassResult k;
+    k.diameter_m = spec_.feed[c].diameter_m;
+    k.mass_kg = class_mass_kg_[c];
+    for (const auto& p : parents_) k.parents += p.size_class == static_cast<int>(c);
+    double stt = 0, sty = 0, sgg = 0, sgy = 0;
+    for (const auto& smp : samples_) {
+      const double f = smp.class_remaining_fraction[c];
+      if (!(f > 1e-6)) break;  // ln f is meaningless once the class is empty
+      const double t = smp.time_s - load_start_s_, y = std::log(f);
+      stt += t * t;
+      sty += t * y;
+      sgg += smp.strain * smp.strain;
+      sgy += smp.strain * y;
+    }
+    k.selection_1_s = stt > 0 ? -sty / stt : 0;
+    k.selection_per_strain = sgg > 0 ? -sgy / sgg : 0;
+    k.breakage_distribution.assign(kBins, 0.0);
+    for (const auto& f : r.fragments) {
+      if (f.size_class != static_cast<int>(c)) continue;
+      const double D = parents_[f.parent].diameter_m;
+      const double lr = std::log(D / f.size_m) / std::log(ratio) + 1e-9;
+      if (lr < 1) continue;  // still in the parent's class
+      k.broken_mass_kg += f.mass_kg;
+      // x_f in (D/r^(b+2), D/r^(b+1)] -> bin b.
+      const int b = std::min(kBins - 1, static_cast<int>(std::floor(lr)) - 1);
+      k.breakage_distribution[b] += f.mass_kg;
+    }
+    if (k.broken_mass_kg > 0)
+      for (double& v : k.breakage_distribution) v /= k.broken_mass_kg;
+    r.classes.push_back(k);
+  }
+  return r;
+}
+
+// ---------------------------------------------------------------- the whole run with outputs
+
+BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* out) {
+  BedSimulation bed(spec, source);  // InputError before anything is written
+  const bool show = out && out->progress;
+  {
+    Progress pr("bed: preparing", 1.0, "", show);
+    bed.prepare([&](double f) { pr.update(f); });
+  }
+  {
+    Progress pr("bed: loading (strain)", spec.end_strain, "strain", show);
+    bed.load([&](double g) { pr.update(g); });
+  }
+  BedResult r = bed.result();
+  if (!out || out->dir.empty()) return r;
+
+  const std::filesystem::path dir(out->dir);
+  ensure_directory(dir);
+  write_file_atomically(dir / "stress.csv", [&](std::ostream& o) {
+    o.precision(10);
+    o << "time_s,strain,sxx_Pa,syy_Pa,szz_Pa,sxy_Pa,syz_Pa,szx_Pa,pressure_Pa,L_yy_1_s,"
+         "solid_fraction,work_cell_J,work_stress_J,specific_energy_J_per_kg,kinetic_J,"
+         "elastic_J,dissipated_J,released_J,energy_balance_error,inertial_number,bonds_intact,"
+         "broken_tension,broken_shear,broken_moment,coordination\n";
+    for (const auto& s : r.samples) {
+      const Mat3& t = s.stress_Pa;
+      o << s.time_s << ',' << s.strain << ',' << t(0, 0) << ',' << t(1, 1) << ',' << t(2, 2) << ','
+        << 0.5 * (t(0, 1) + t(1, 0)) << ',' << 0.5 * (t(1, 2) + t(2, 1)) << ','
+        << 0.5 * (t(2, 0) + t(0, 2)) << ',' << -t.trace() / 3 << ',' << s.velocity_gradient(1, 1)
+        << ',' << s.solid_fraction << ',' << s.work_cell_J << ',' << s.work_stress_J << ','
+        << s.work_cell_J / r.total_mass_kg << ',' << s.kinetic_J << ',' << s.elastic_J << ','
+        << s.dissipated_J << ',' << s.released_J << ',' << s.balance_error << ','
+        << s.inertial_number << ',' << s.bonds_intact << ',' << s.broken_tension << ','
+        << s.broken_shear << ',' << s.broken_moment << ',' << s.coordination << '\n';
+    }
+  });
+  write_file_atomically(dir / "breakage.csv", [&](std::ostream& o) {
+    o.precision(10);
+    o << "time_s,strain,specific_energy_J_per_kg";
+    for (const auto& c : r.classes) {
+      const std::string d = num(c.diameter_m * 1e6);
+      o << ",remaining_" << d << "um,broken_kg_" << d << "um";
+    }
+    o << '\n';
+    for (const auto& s : r.samples) {
+      o << s.time_s << ',' << s.strain << ',' << s.work_cell_J / r.total_mass_kg;
+      for (std::size_t c = 0; c < r.classes.size(); ++c)
+        o << ',' << s.class_remaining_fraction[c] << ','
+          << (1 - s.class_remaining_fraction[c]) * r.classes[c].mass_kg;
+      o << '\n';
+    }
+  });
+  write_file_atomically(dir / "fragments.csv", [&](std::ostream& o) {
+    o.precision(10);
+    o << "parent,parent_size_um,spheres,mass_kg,size_um\n";
+    for (const auto& f : r.fragments)
+      o << f.parent << ',' << r.parents[f.parent].diameter_m * 1e6 << ',' << f.spheres << ','
+        << f.mass_kg << ',' << f.size_m * 1e6 << '\n';
+  });
+  write_file_atomically(dir / "psd.csv", [&](std::ostream& o) {
+    o.precision(8);
+    o << "# bed feed and product: cumulative mass % with size <= size_um (x_f, MODEL.md 1.9);"
+         " sizes below a few x_res_um are extrapolations\n";
+    o << "size_um,feed_cum_passing_pct,product_cum_passing_pct\n";
+    double dmax = 0;
+    for (const auto& p : r.parents) dmax = std::max(dmax, p.diameter_m);
+    for (int k = 0; k < 40; ++k) {
+      const double x = dmax * std::pow(spec.class_ratio, -k);
+      if (x < 0.5 * r.x_res_m) break;
+      double feed = 0, prod = 0;
+      for (const auto& p : r.parents)
+        if (p.diameter_m <= x * (1 + 1e-9)) feed += p.mass_kg;
+      for (const auto& f : r.fragments)
+        if (f.size_m <= x * (1 + 1e-9)) prod += f.mass_kg;
+      o << x * 1e6 << ',' << 100 * feed / r.total_mass_kg << ',' << 100 * prod / r.total_mass_kg
+        << '\n';
+    }
+  });
+  const BedSample* last = r.samples.empty() ? nullptr : &r.samples.back();
+  // Mean stress over the second half of the loading stage (steady state).
+  Mat3 mean = Mat3::Zero();
+  int nmean = 0;
+  for (std::size_t k = r.samples.size() / 2; k < r.samples.size(); ++k, ++nmean)
+    mean += r.samples[k].stress_Pa;
+  if (nmean > 0) mean /= nmean;
+  write_file_atomically(dir / "summary.json", [&](std::ostream& o) {
+    o << "{\n  \"pulvis_version\": " << json_string(version) << ",\n"
+      << "  \"config_file\": " << json_string(out->config_file) << ",\n"
+      << "  \"seed\": " << spec.seed << ",\n"
+      << "  \"packing_seed\": " << spec.packing_seed << ",\n"
+      << "  \"loading\": \"" << to_string(spec.loading) << "\",\n"
+      << "  \"strain_rate_1_s\": " << json_num(spec.strain_rate_1_s) << ",\n"
+      << "  \"end_strain\": " << json_num(spec.end_strain) << ",\n"
+      << "  \"confining_stress_Pa\": " << json_num(spec.confining_stress_Pa) << ",\n"
+      << "  \"confined\": " << (r.confined ? "true" : "false") << ",\n"
+      << "  \"solid_fraction\": " << json_num(spec.solid_fraction) << ",\n"
+      << "  \"agglomerate_solid_fraction\": " << json_num(r.agglomerate_solid_fraction) << ",\n"
+      << "  \"packing_limit\": " << json_num(r.packing_limit) << ",\n"
+      << "  \"cell_edge_mm\": " << json_num(r.cell_edge_m * 1e3) << ",\n"
+      << "  \"spheres\": " << r.spheres << ",\n"
+      << "  \"agglomerates\": " << r.parents.size() << ",\n"
+      << "  \"total_mass_kg\": " << json_num(r.total_mass_kg) << ",\n"
+      << "  \"bonds_initial\": " << r.bonds_initial << ",\n"
+      << "  \"bonds_broken_prep\": " << r.bonds_broken_prep << ",\n"
+      << "  \"bonds_broken_tension\": " << r.broken_tension << ",\n"
+      << "  \"bonds_broken_shear\": " << r.broken_shear << ",\n"
+      << "  \"bonds_broken_moment\": " << r.broken_moment << ",\n"
+      << "  \"work_cell_J\": " << json_num(last ? last->work_cell_J : 0) << ",\n"
+      << "  \"work_stress_J\": " << json_num(last ? last->work_stress_J : 0) << ",\n"
+      << "  \"specific_energy_J_per_kg\": " << json_num(r.specific_energy_J_per_kg) << ",\n"
+      << "  \"specific_energy_kWh_per_t\": " << json_num(r.specific_energy_J_per_kg / 3600.0)
+      << ",\n"
+      << "  \"energy_balance_error\": " << json_num(last ? last->balance_error : 0) << ",\n"
+      << "  \"mean_stress_second_half_Pa\": {\"xx\": " << json_num(mean(0, 0))
+      << ", \"yy\": " << json_num(mean(1, 1)) << ", \"zz\": " << json_num(mean(2, 2))
+      << ", \"xy\": " << json_num(0.5 * (mean(0, 1) + mean(1, 0))) << "},\n"
+      << "  \"inertial_number_end\": " << json_num(last ? last->inertial_number : 0) << ",\n"
+      << "  \"x_res_um\": " << json_num(r.x_res_m * 1e6) << ",\n"
+      << "  \"x_res_note\": \"fragment sizes below a few x_res_um are extrapolated (one sphere is "
+         "the finest size resolved, MODEL.md 1.9)\",\n"
+      << "  \"classes\": [\n";
+    for (std::size_t c = 0; c < r.classes.size(); ++c) {
+      const auto& k = r.classes[c];
+      o << "    {\"diameter_um\": " << json_num(k.diameter_m * 1e6)
+        << ", \"parents\": " << k.parents << ", \"mass_kg\": " << json_num(k.mass_kg)
+        << ", \"broken_mass_kg\": " << json_num(k.broken_mass_kg)
+        << ", \"selection_1_s\": " << json_num(k.selection_1_s)
+        << ", \"selection_per_strain\": " << json_num(k.selection_per_strain)
+        << ", \"breakage_distribution\": [";
+      for (std::size_t b = 0; b < k.breakage_distribution.size(); ++b)
+        o << (b ? ", " : "") << json_num(k.breakage_distribution[b]);
+      o << "]}" << (c + 1 < r.classes.size() ? "," : "") << '\n';
+    }
+    o << "  ],\n"
+      << "  \"dt_s\": " << json_num(r.dt_s) << ",\n"
+      << "  \"steps_prep\": " << r.steps_prep << ",\n"
+      << "  \"steps\": " << r.steps << ",\n"
+      << "  \"threads\": " << spec.threads << ",\n"
+      << "  \"wall_s\": " << json_num(r.wall_s) << ",\n"
+      << "  \"particle_steps_per_s\": " << json_num(r.particle_steps_per_s) << ",\n"
+      << "  \"config\": " << json_string(out->config_text) << "\n}\n";
+  });
+  return r;
+}
+
+}  // namespace pulvis::dem

@@ -1,0 +1,108 @@
+#include "dem/bed_config.hpp"
+
+#include <cmath>
+
+#include "common/error.hpp"
+#include "dem/scene_config.hpp"
+
+namespace pulvis::dem {
+namespace {
+
+std::uint64_t read_seed(const TomlTable& t, const std::string& key, std::uint64_t fallback) {
+  auto v = t.optional_int(key);
+  if (!v) return fallback;
+  if (*v < 0) t.fail(key, std::to_string(*v), "an integer >= 0");
+  return static_cast<std::uint64_t>(*v);
+}
+
+int read_int(const TomlTable& t, const std::string& key, int fallback, int lo, int hi) {
+  const long long n = t.optional_int(key).value_or(fallback);
+  if (n < lo || n > hi)
+    t.fail(key, std::to_string(n),
+           "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return static_cast<int>(n);
+}
+
+}  // namespace
+
+BedSpec read_bed_config(const TomlDoc& doc) {
+  const TomlTable root = TomlTable::root(doc);
+  root.check_keys({"name", "description", "material_file", "material", "bond", "agglomerates",
+                   "feed", "bed", "loading", "run", "study"});
+  BedSpec s;
+  {
+    const auto mb = read_scene_material(doc);
+    s.material = mb.material;
+    s.bond = mb.bond;
+  }
+  if (auto a = root.optional_table("agglomerates")) {
+    a->check_keys(
+        {"sphere_radius_um", "r_rel_fuzz", "packing_seed", "packing_file", "packing_cache_dir"});
+    s.sphere_radius_m =
+        a->positive("sphere_radius_um", a->get_double_or("sphere_radius_um", 100)) * 1e-6;
+    if (!(s.sphere_radius_m >= 1e-6 && s.sphere_radius_m <= 0.1))
+      a->fail("sphere_radius_um", format_number(s.sphere_radius_m * 1e6), "in [1, 1e5] µm");
+    s.r_rel_fuzz = a->in_range("r_rel_fuzz", a->get_double_or("r_rel_fuzz", 0), 0, 0.999);
+    s.packing_seed = read_seed(*a, "packing_seed", 1);
+    if (auto f = a->optional_string("packing_file")) s.packing_file = a->resolve_path(*f);
+    if (auto c = a->optional_string("packing_cache_dir")) s.packing_cache_dir = a->resolve_path(*c);
+  }
+  {
+    const TomlTable f = root.table("feed");
+    f.check_keys({"sizes_mm", "mass_fractions"});
+    const auto sizes = f.get_double_array("sizes_mm");
+    const auto fr = f.has("mass_fractions") ? f.get_double_array("mass_fractions")
+                                            : std::vector<double>(sizes.size(), 1.0);
+    if (sizes.empty()) f.fail("sizes_mm", "[]", "at least one size");
+    if (fr.size() != sizes.size())
+      f.fail("mass_fractions", std::to_string(fr.size()) + " values",
+             "one fraction per size (" + std::to_string(sizes.size()) + ")");
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      f.positive("sizes_mm", sizes[i]);
+      f.positive("mass_fractions", fr[i]);
+      s.feed.push_back({sizes[i] * 1e-3, fr[i]});
+    }
+  }
+  if (auto b = root.optional_table("bed")) {
+    b->check_keys({"agglomerates", "solid_fraction", "class_ratio", "prep_strain_rate_1_s"});
+    s.agglomerates = read_int(*b, "agglomerates", s.agglomerates, 1, 1000000);
+    s.solid_fraction = b->get_double_or("solid_fraction", s.solid_fraction);
+    s.class_ratio = b->get_double_or("class_ratio", s.class_ratio);
+    s.prep_strain_rate_1_s = b->non_negative(
+        "prep_strain_rate_1_s", b->get_double_or("prep_strain_rate_1_s", s.prep_strain_rate_1_s));
+  }
+  {
+    const TomlTable l = root.table("loading");
+    l.check_keys({"mode", "strain_rate_1_s", "end_strain", "confining_stress_MPa", "servo_gain",
+                  "servo_max_rate_1_s", "confine_tolerance", "confine_max_strain"});
+    const std::string mode = l.get_choice("mode", {"shear", "compression", "shear_servo"});
+    s.loading = mode == "shear"         ? BedLoading::shear
+                : mode == "compression" ? BedLoading::compression
+                                        : BedLoading::shear_servo;
+    s.strain_rate_1_s = l.positive("strain_rate_1_s", l.get_double("strain_rate_1_s"));
+    s.end_strain = l.positive("end_strain", l.get_double("end_strain"));
+    if (s.loading == BedLoading::shear_servo)
+      s.confining_stress_Pa =
+          l.positive("confining_stress_MPa", l.get_double("confining_stress_MPa")) * 1e6;
+    else if (l.has("confining_stress_MPa"))
+      l.fail("confining_stress_MPa", format_number(l.get_double("confining_stress_MPa")),
+             "only with mode = \"shear_servo\"");
+    s.servo_gain = l.get_double_or("servo_gain", s.servo_gain);
+    s.servo_max_rate_1_s = l.get_double_or("servo_max_rate_1_s", s.servo_max_rate_1_s);
+    s.confine_tolerance = l.get_double_or("confine_tolerance", s.confine_tolerance);
+    s.confine_max_strain = l.get_double_or("confine_max_strain", s.confine_max_strain);
+  }
+  if (auto r = root.optional_table("run")) {
+    r->check_keys({"damping", "dt_safety", "threads", "seed", "servo_every", "samples"});
+    s.damping = r->get_double_or("damping", s.damping);
+    s.dt_safety = r->get_double_or("dt_safety", s.dt_safety);
+    s.threads = read_int(*r, "threads", 1, 1, 1024);
+    s.seed = read_seed(*r, "seed", 1);
+    s.servo_every = read_int(*r, "servo_every", s.servo_every, 1, 100000);
+    s.samples = read_int(*r, "samples", s.samples, 2, 1000000);
+  }
+  validate(s, doc.file);  // cross-field checks with the same dotted keys
+  return s;
+}
+
+}  // namespace pulvis::dem
