@@ -5,10 +5,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "common/error.hpp"
+#include "common/h5_file.hpp"
 #include "pbm/mill_config.hpp"
+#include "pbm/mill_output.hpp"
 #include "pbm/mill_run.hpp"
 #include "pbm/psd.hpp"
 
@@ -156,4 +159,60 @@ TEST_CASE("config: every shipped example reads and validates") {
     CHECK(std::string(mill_type_name(cfg.type)) == name);
     CHECK(cfg.feed.sum() == Approx(1.0).epsilon(1e-12));
   }
+}
+
+TEST_CASE("outputs: psd.csv rows, result.h5 data and provenance, run.json") {
+  const fs::path dir = fs::temp_directory_path() / "pulvis_test_mill_config_outputs";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto cfg = parse_mill_config(with(kThreeClass, "%METHOD%", "exact"), "three.toml");
+  auto r = run_mill(cfg, *cfg.kernels);
+  RunInfo info{"mill_pbm", "test-version", "mill_pbm three.toml"};
+  write_psd_csv(dir / "psd.csv", cfg.grid, r);
+  write_result_h5(dir / "result.h5", cfg, *cfg.kernels, r, info, std::nullopt, std::nullopt);
+  write_run_json(dir / "run.json", cfg, r, info, std::nullopt);
+
+  std::ifstream in(dir / "psd.csv");
+  std::string line;
+  std::getline(in, line);
+  CHECK(line == "time_min,class,upper_um,lower_um,mass_fraction,cum_passing");
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    REQUIRE(cells.size() == 6);
+    rows.push_back(cells);
+  }
+  REQUIRE(rows.size() == 6);             // 2 times x 3 classes
+  CHECK(rows[3][0] == "0.01666666667");  // 1 s in minutes, 10 significant digits
+  // cum_passing recomputed from the mass fractions: the finer classes' sum, class by class.
+  for (int t = 0; t < 2; ++t) {
+    double finer = 0;
+    for (int i = 2; i >= 0; --i) {
+      finer += std::stod(rows[t * 3 + i][4]);
+      CHECK(std::stod(rows[t * 3 + i][5]) == Approx(finer).epsilon(1e-14));
+    }
+  }
+  CHECK(std::stod(rows[0][2]) == Approx(1000.0));
+  CHECK(std::stod(rows[2][3]) == 0.0);  // sink lower size
+
+  auto f = H5File::open_read((dir / "result.h5").string());
+  CHECK(f.attr_string("/", "config_text") == cfg.text);
+  CHECK(f.attr_string("/", "version") == "test-version");
+  CHECK(f.attr_string("outputs/1", "time") == "0.01666666667");
+  auto w = f.read_doubles("outputs/1/mass_fraction");
+  REQUIRE(w.size() == 3);
+  CHECK(w[0] == Approx(0.367879).margin(1e-6));
+  std::vector<std::size_t> dims;
+  auto b = f.read_doubles("kernels/b", &dims);
+  CHECK(dims == std::vector<std::size_t>{3, 3});
+  CHECK(b[3 * 2 + 1] == 1.0);  // b(3,2) row-major
+
+  std::ifstream j(dir / "run.json");
+  std::stringstream js;
+  js << j.rdbuf();
+  CHECK(js.str().find("\"version\": \"test-version\"") != std::string::npos);
+  CHECK(js.str().find("\"config_text\": \"\\n[grid]\\ntop_size_um") != std::string::npos);
+  fs::remove_all(dir);
 }
