@@ -389,7 +389,10 @@ SolverOptions read_solver(const TomlTable& root) {
 MillConfig from_doc(const TomlDoc& doc, const MillConfigOptions& options) {
   auto root = TomlTable::root(doc);
   root.check_keys(
-      {"description", "grid", "feed", "selection", "breakage", "mill", "classifier", "solver"});
+      {"description", "grid", "feed", "selection", "breakage", "mill", "classifier", "solver",
+       // [stressing] belongs to the campaign-kernels path (mill_pbm --kernels, coupling/
+       // stressing.hpp, docs/kernels.md), which reads and validates it; this reader ignores it.
+       "stressing"});
   if (root.has("description")) (void)root.get_string("description");
   MillConfig cfg;
   cfg.file = doc.file;
