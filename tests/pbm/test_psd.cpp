@@ -226,3 +226,22 @@ TEST_CASE("Feeds on a grid: mono class, PSD file, Rosin-Rammler") {
   CHECK(fp.sum() == Approx(1.0).epsilon(1e-14));
   CHECK(fp[5] == Approx((P(grid.upper_m_of(5)) - P(grid.upper_m_of(6))) / P(4e-3)).epsilon(1e-12));
 }
+
+TEST_CASE("Shipped PSD data files read, carry a source, and agree with DATA-SOURCES") {
+  const std::string dir = std::string(PULVIS_SOURCE_DIR) + "/data/psd/";
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".csv") continue;
+    INFO(e.path().string());
+    auto m = read_measured_psd(e.path().string());
+    // Every file names where its numbers come from.
+    CHECK((contains(m.source, "DATA-SOURCES") || contains(m.source, "http")));
+  }
+  // DATA-SOURCES.md §1.1: the RR through the spec has n = 1.069, x' = 63.0 um; the derived file
+  // (3 decimals) must give them back to that precision.
+  auto rr = fit_rosin_rammler(read_measured_psd(dir + "pf_spec_utility_rr_derived.csv").psd);
+  CHECK(rr.n == Approx(1.069).margin(1e-3));
+  CHECK(rr.x_prime_m * 1e6 == Approx(63.0).margin(0.05));
+  // DATA-SOURCES.md §1.4: the ClaRa feed's classes up to 0.905 mm hold 0.3479 of 0.9993.
+  auto feed = read_measured_psd(dir + "clara_vrm_feed.csv");
+  CHECK(passing_at(feed.psd, 905e-6) == Approx(0.3479 / 0.9993).margin(1e-5));
+}
