@@ -1,0 +1,145 @@
+// Vogel & Peukert breakage probability: binomial intervals against hand values, and the maximum
+// likelihood fit against synthetic outcomes drawn from the model itself (known truth).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "coupling/breakage_probability.hpp"
+
+using namespace pulvis::coupling;
+
+TEST_CASE("Wilson intervals equal the hand-computed score intervals") {
+  // Hand values from p~ = (k + z^2/2)/(n + z^2), half = z sqrt(n) / (n + z^2) sqrt(p(1-p) +
+  // z^2/4n), z = 1.959964: 0/10 -> [0, 0.277533], 10/10 -> [0.722467, 1], 5/10 -> [0.236593,
+  // 0.763407] (the 5/10 value is the one tabulated by Newcombe 1998, method 3), 3/20 -> [0.052369,
+  // 0.360419].
+  auto w = wilson_interval(0, 10);
+  CHECK(w.low == 0.0);
+  CHECK(w.high == Approx(0.277533).margin(1e-6));
+  w = wilson_interval(10, 10);
+  CHECK(w.low == Approx(0.722467).margin(1e-6));
+  CHECK(w.high == 1.0);
+  w = wilson_interval(5, 10);
+  CHECK(w.low == Approx(0.236593).margin(1e-6));
+  CHECK(w.high == Approx(0.763407).margin(1e-6));
+  w = wilson_interval(3, 20);
+  CHECK(w.low == Approx(0.052369).margin(1e-6));
+  CHECK(w.high == Approx(0.360419).margin(1e-6));
+  CHECK_THROWS_AS(wilson_interval(3, 2), std::invalid_argument);
+  CHECK_THROWS_AS(wilson_interval(0, 0), std::invalid_argument);
+}
+
+TEST_CASE("Clopper-Pearson intervals equal the exact beta-quantile values") {
+  // 0/10: upper = 1 - 0.025^(1/10) = 0.308497 (closed form); 5/10: [0.187086, 0.812914]
+  // (Newcombe 1998, method 5); 3/20: [0.032071, 0.378927].
+  auto c = clopper_pearson_interval(0, 10);
+  CHECK(c.low == 0.0);
+  CHECK(c.high == Approx(1 - std::pow(0.025, 0.1)).margin(1e-9));
+  c = clopper_pearson_interval(10, 10);
+  CHECK(c.low == Approx(std::pow(0.025, 0.1)).margin(1e-9));
+  CHECK(c.high == 1.0);
+  c = clopper_pearson_interval(5, 10);
+  CHECK(c.low == Approx(0.187086).margin(1e-6));
+  CHECK(c.high == Approx(0.812914).margin(1e-6));
+  c = clopper_pearson_interval(3, 20);
+  CHECK(c.low == Approx(0.032071).margin(1e-6));
+  CHECK(c.high == Approx(0.378927).margin(1e-6));
+}
+
+TEST_CASE("P(x, W) follows the Vogel-Peukert formula and its threshold") {
+  // f = 5 kg/(J m), C = 0.05 J m/kg, x = 2 mm: W_min = 25 J/kg.
+  CHECK(breakage_probability(2e-3, 25.0, 5, 0.05) == 0.0);
+  CHECK(breakage_probability(2e-3, 10.0, 5, 0.05) == 0.0);
+  CHECK(breakage_probability(2e-3, 60.0, 5, 0.05) == Approx(1 - std::exp(-0.35)).epsilon(1e-14));
+  // k impacts multiply the exponent.
+  CHECK(breakage_probability(2e-3, 60.0, 5, 0.05, 3) == Approx(1 - std::exp(-1.05)).epsilon(1e-14));
+}
+
+namespace {
+// N trials per cell drawn from the model with (f, C): sizes 1, 2, 4 mm and energies 15 .. 320 J/kg
+// straddle the thresholds W_min = 50, 25, 12.5 J/kg, so both parameters are identified.
+std::vector<ProbabilityCell> synthetic_cells(int n_per_cell, std::uint64_t seed, double f,
+                                             double C) {
+  std::mt19937_64 rng(seed);
+  std::vector<ProbabilityCell> cells;
+  for (double x : {1e-3, 2e-3, 4e-3})
+    for (double W : {15.0, 30.0, 60.0, 120.0, 240.0, 320.0}) {
+      std::bernoulli_distribution draw(breakage_probability(x, W, f, C));
+      ProbabilityCell c{x, W, 1.0, n_per_cell, 0};
+      for (int k = 0; k < n_per_cell; ++k) c.broken += draw(rng) ? 1 : 0;
+      cells.push_back(c);
+    }
+  return cells;
+}
+}  // namespace
+
+TEST_CASE("The maximum-likelihood fit recovers f_Mat and x W_m,min; SE shrinks as 1/sqrt(N)") {
+  const double f = 5.0, C = 0.05;
+  // Eight independent campaigns at N = 40 and at N = 160 trials per cell (18 cells).
+  double se_f[2] = {0, 0}, se_C[2] = {0, 0};
+  for (int size = 0; size < 2; ++size)
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+      const int n = size == 0 ? 40 : 160;
+      const auto fit = fit_breakage_probability(synthetic_cells(n, 100 * n + seed, f, C));
+      INFO("N = " << n << ", seed " << seed << ": f = " << fit.f_mat_kg_per_J_m << " +- "
+                  << fit.f_mat_se << ", C = " << fit.x_w_min_J_m_per_kg << " +- "
+                  << fit.x_w_min_se);
+      // Asymptotic normality of the MLE: the truth lies within 3 SE (99.7 % each; 16 fits).
+      CHECK(std::abs(fit.f_mat_kg_per_J_m - f) < 3 * fit.f_mat_se);
+      CHECK(std::abs(fit.x_w_min_J_m_per_kg - C) < 3 * fit.x_w_min_se);
+      CHECK_FALSE(fit.x_w_min_at_bound);
+      CHECK(fit.trials == static_cast<std::size_t>(18 * n));
+      // The profile interval contains the estimate. With 160 trials per cell the likelihood is
+      // nearly quadratic and the interval spans about +-1.96 SE; with 40 it is not (C is bounded
+      // by C_max = 0.06 J m/kg, the smallest x W with a break, two SE above the estimate).
+      CHECK(fit.f_mat_ci_low < fit.f_mat_kg_per_J_m);
+      CHECK(fit.f_mat_ci_high > fit.f_mat_kg_per_J_m);
+      CHECK(fit.x_w_min_ci_low < fit.x_w_min_J_m_per_kg);
+      CHECK(fit.x_w_min_ci_high > fit.x_w_min_J_m_per_kg);
+      if (n == 160) {
+        const double width_f = fit.f_mat_ci_high - fit.f_mat_ci_low;
+        CHECK(width_f / (2 * 1.96 * fit.f_mat_se) == Approx(1).margin(0.2));
+        const double width_C = fit.x_w_min_ci_high - fit.x_w_min_ci_low;
+        CHECK(width_C / (2 * 1.96 * fit.x_w_min_se) == Approx(1).margin(0.2));
+      }
+      se_f[size] += fit.f_mat_se / 8;
+      se_C[size] += fit.x_w_min_se / 8;
+    }
+  // Four times the trials: the Fisher information grows 4x, the SE halves. Each SE is evaluated
+  // at its own estimate, which scatters (most for C, whose information comes from the few cells
+  // near the threshold); the mean of eight is within ~15 % of the limit, allow 20 %.
+  INFO("mean SE f: " << se_f[0] << " -> " << se_f[1] << ", C: " << se_C[0] << " -> " << se_C[1]);
+  CHECK(se_f[0] / se_f[1] == Approx(2).epsilon(0.2));
+  CHECK(se_C[0] / se_C[1] == Approx(2).epsilon(0.2));
+}
+
+TEST_CASE("The analytic information matrix agrees with finite differences of -ln L") {
+  const auto cells = synthetic_cells(60, 5, 5.0, 0.05);
+  const auto fit = fit_breakage_probability(cells);
+  const double f = fit.f_mat_kg_per_J_m, C = fit.x_w_min_J_m_per_kg;
+  // Central second differences with steps 1e-4 of each parameter: truncation error O(h^2) ~ 1e-8
+  // relative, rounding ~ eps L / h^2 ~ 1e-6 relative; compare at 1e-3.
+  const double hf = 1e-4 * f, hc = 1e-4 * C;
+  auto L = [&](double a, double b) { return breakage_neg_log_likelihood(cells, a, b); };
+  const double Hff = (L(f + hf, C) - 2 * L(f, C) + L(f - hf, C)) / (hf * hf);
+  const double Hcc = (L(f, C + hc) - 2 * L(f, C) + L(f, C - hc)) / (hc * hc);
+  const double Hfc =
+      (L(f + hf, C + hc) - L(f + hf, C - hc) - L(f - hf, C + hc) + L(f - hf, C - hc)) /
+      (4 * hf * hc);
+  const double det = Hff * Hcc - Hfc * Hfc;
+  CHECK(std::sqrt(Hcc / det) == Approx(fit.f_mat_se).epsilon(1e-3));
+  CHECK(std::sqrt(Hff / det) == Approx(fit.x_w_min_se).epsilon(1e-3));
+  // At the optimum the gradient vanishes: -ln L rises on both sides along each axis.
+  CHECK(L(f * (1 + 1e-3), C) > L(f, C));
+  CHECK(L(f * (1 - 1e-3), C) > L(f, C));
+  CHECK(L(f, C * (1 + 1e-3)) > L(f, C));
+  CHECK(L(f, C * (1 - 1e-3)) > L(f, C));
+}
+
+TEST_CASE("Data that cannot identify the fit are refused") {
+  std::vector<ProbabilityCell> none{{1e-3, 100, 1, 10, 0}, {2e-3, 100, 1, 10, 0}};
+  CHECK_THROWS_AS(fit_breakage_probability(none), std::invalid_argument);
+  std::vector<ProbabilityCell> all{{1e-3, 100, 1, 10, 10}, {2e-3, 100, 1, 10, 10}};
+  CHECK_THROWS_AS(fit_breakage_probability(all), std::invalid_argument);
+}
