@@ -9,14 +9,21 @@
 #include <string>
 #include <vector>
 
+#include "dem/interaction.hpp"
 #include "dem/material.hpp"
+#include "dem/snapshot.hpp"
 
 namespace pulvis::dem {
 
 /// σ_t = 2·F_max/(π·D·t) (ISRM 1978).
 double splitting_tensile_strength_Pa(double peak_force_N, double diameter_m, double thickness_m);
 
-/// One specimen test.
+/// A platen speed slow enough for quasi-static loading: the time to the peak (closure about
+/// 3·σ_t/E·D, closing at twice the speed) spans about 50 P-wave transits D/sqrt(E/ρ), i.e.
+/// v = 0.03·σ_t/sqrt(E·ρ). The calibration checks it by halving the speed.
+double quasi_static_platen_speed_m_s(double tensile_strength_Pa, const Material& m);
+
+/// One specimen test. The disc axis is z; the platens are planes normal to y closing along y.
 struct BrazilianSpec {
   Material material;
   BondOptions bond;
@@ -32,10 +39,21 @@ struct BrazilianSpec {
   /// Stop after the peak once the force has dropped below this fraction of the peak.
   double stop_force_fraction = 0.5;
   /// Safety limit: stop when the platens have closed by this fraction of D.
-  double max_closure_rel = 0.05;
+  double max_closure_rel = 0.01;
   std::uint64_t packing_seed = 1;      ///< seed of the source packing
   std::uint64_t orientation_seed = 1;  ///< random orientation / position of the crop
   std::string packing_cache_dir;       ///< "" = no cache
+  /// CSV x_m,y_m,z_m,radius_m of an already cropped disc (axis z) used as it is instead of a
+  /// crop of the generated packing; diameter_m and thickness_m must then be its nominal size.
+  std::optional<std::string> disc_file;
+};
+
+/// A broken bond of the crack pattern: where (mid-point), when and how.
+struct CrackRecord {
+  int i, j;
+  double time_s;
+  BreakMode mode;
+  std::array<double, 3> midpoint_m;
 };
 
 struct BrazilianResult {
@@ -49,18 +67,18 @@ struct BrazilianResult {
   long steps = 0;
   double dt_s = 0, wall_s = 0;
   double diameter_m = 0, thickness_m = 0;
-  bool reached_limit = false;  ///< stopped by max_closure_rel before the force dropped
+  bool reached_limit = false;            ///< stopped by max_closure_rel before the force dropped
+  std::vector<CrackRecord> cracks;       ///< every broken bond, in order
+  SnapshotFrame start_frame, end_frame;  ///< for the crack-pattern snapshots
 };
 
-struct BrazilianOutputs {
-  std::string dir;  ///< snapshots of the crack pattern go to DIR/PREFIX_*.h5 + .xmf
-  std::string prefix = "brazilian";
-  bool snapshots = true;
-  bool progress = true;
-};
+/// Writes DIR/PREFIX_NNNNNN.h5 + PREFIX.xmf (start and end frames) and DIR/PREFIX_cracks.csv
+/// (`i,j,time_s,mode,x_m,y_m,z_m`).
+void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
+                               const std::string& prefix);
 
-/// Runs one specimen. Bad specs throw pulvis::InputError.
-BrazilianResult run_brazilian(const BrazilianSpec& spec, const BrazilianOutputs* out = nullptr);
+/// Runs one specimen. Bad specs throw pulvis::InputError. PROGRESS: a progress line on stderr.
+BrazilianResult run_brazilian(const BrazilianSpec& spec, bool progress = false);
 
 /// Calibration settings ([brazilian] table of a coal file).
 struct BrazilianCalibrationSpec {
@@ -74,9 +92,17 @@ struct BrazilianCalibrationSpec {
   double quasi_static_tolerance = 0.1;  ///< allowed relative change of F_max at half speed
   bool quasi_static_check = true;
   int max_iterations = 30;
-  std::string config_text;  ///< provenance
+  double spheres_across = 20;      ///< D/(2R) (specimen.diameter_m is the value used)
+  double thickness_spheres = 4;    ///< t/(2R)
+  std::string preset = "default";  ///< "default" or "fast" (see apply_brazilian_preset)
+  std::string config_text;         ///< provenance
   std::string config_file;
 };
+
+/// Resolution presets: "default" (20 spheres across, 4 thick, 3 specimens, 3 % tolerance) and
+/// "fast" (12 across, 3 thick, 2 specimens, 5 %; for demos). Sets the disc from the specimen's
+/// sphere radius. Unknown names throw std::invalid_argument.
+void apply_brazilian_preset(BrazilianCalibrationSpec& spec, const std::string& preset);
 
 struct BrazilianEvaluation {  ///< the N specimens at one σ_c
   double normal_cohesion_Pa = 0;
@@ -114,5 +140,12 @@ struct BrazilianCalibrationOutputs {
 /// platen_speed_m_s (results would depend on the speed).
 BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& spec,
                                                const BrazilianCalibrationOutputs* out = nullptr);
+
+/// DIR/brazilian.csv (every evaluation: `specimen,normal_cohesion_Pa,displacement_m,force_N`,
+/// displacement = platen closure), DIR/calibration.json, DIR/material.toml, and with SNAPSHOTS
+/// DIR/snapshots/specimen_K_* (crack pattern of the final specimens); all atomic.
+void write_calibration_outputs(const BrazilianCalibrationSpec& spec,
+                               const BrazilianCalibrationResult& result, const std::string& dir,
+                               bool snapshots);
 
 }  // namespace pulvis::dem

@@ -9,6 +9,9 @@
 #include <vector>
 
 #include "dem/material.hpp"
+#include "dem/packing.hpp"
+#include "dem/particles.hpp"
+#include "dem/plane.hpp"
 
 namespace pulvis::dem {
 
@@ -69,7 +72,32 @@ struct ImpactOutputs {
   bool snapshots = true;
   int snapshot_every = 0;  ///< steps between snapshots; 0 = about 20 over the run
   bool progress = true;
+  std::string config_text;  ///< recorded in summary.json (provenance)
 };
+
+/// A source packing of spheres of radius R (spread FUZZ) from SEED whose periodic box spans at
+/// least MIN_BOX_M along every axis: the generated packing (dem/packing.hpp, cached in CACHE_DIR
+/// when not empty) of a fixed size (source_packing_spheres), tiled periodically when the crop
+/// needs a larger box (the generator's box is periodic, so the tiles join without gaps).
+Packing source_packing(double radius_m, double r_rel_fuzz, std::uint64_t seed,
+                       const std::string& cache_dir, double min_box_m);
+/// Spheres of the generated source packing (its box is about 30 R for R = 100 µm).
+inline constexpr std::size_t source_packing_spheres = 4000;
+/// Copies of a periodic packing (box_m required) NX×NY×NZ times; the new box is the tiled one.
+Packing tile_periodic(const Packing& packing, int nx, int ny, int nz);
+
+/// The initial state of an impact scene (MODEL §1.11), before bonds are created: spheres of the
+/// first agglomerate (group 0) moving at −v·e_z towards the plane z = plane->point_m.z(), or
+/// the first (group 0, +v/2·e_z) and second (group 1, −v/2·e_z) agglomerates of a pair with a
+/// gap that no bond can bridge.
+struct ImpactScene {
+  Particles particles;
+  std::optional<Plane> plane;
+  std::size_t spheres_first = 0;  ///< spheres [0, spheres_first) form the first agglomerate
+  double diameter_first_m = 0, diameter_second_m = 0;
+};
+/// Builds the scene of SPEC (reads or generates the packing). InputError on bad input.
+ImpactScene build_impact_scene(const ImpactSpec& spec);
 
 /// Runs one impact. Bad specs throw pulvis::InputError (nothing written); with OUT the files
 /// DIR/fragments.csv, DIR/summary.json, DIR/energy.csv, DIR/snapshots/ are written atomically.

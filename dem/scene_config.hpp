@@ -32,8 +32,10 @@ MaterialAndBond read_scene_material(const pulvis::TomlDoc& doc);
 ImpactSpec read_impact_scene(const pulvis::TomlDoc& doc);
 
 /// A coal file (data/coal/*.toml: [measured], [material]) plus optional [brazilian], [bond],
-/// [run]; see data/scenes/brazilian_fast.toml for every key.
-BrazilianCalibrationSpec read_brazilian_config(const pulvis::TomlDoc& doc);
+/// [run]; see data/scenes/brazilian_fast.toml for every key. PRESET_OVERRIDE (e.g. "fast" from
+/// the command line) replaces [brazilian] preset; explicit keys still override the preset.
+BrazilianCalibrationSpec read_brazilian_config(const pulvis::TomlDoc& doc,
+                                               const std::string& preset_override = "");
 
 /// Writes a material file that read_scene_material accepts through material_file:
 /// [material] with all keys of read_material and [bond] with all keys of read_bond.

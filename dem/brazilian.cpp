@@ -1,0 +1,618 @@
+#include "dem/brazilian.hpp"
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_roots.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/atomic_file.hpp"
+#include "common/error.hpp"
+#include "common/progress.hpp"
+#include "common/version.hpp"
+#include "dem/fragments.hpp"
+#include "dem/impact.hpp"
+#include "dem/packing.hpp"
+#include "dem/scene_config.hpp"
+#include "dem/simulation.hpp"
+
+namespace pulvis::dem {
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+const char* mode_name(BreakMode m) {
+  switch (m) {
+    case BreakMode::tension:
+      return "tension";
+    case BreakMode::shear:
+      return "shear";
+    case BreakMode::moment:
+      return "moment";
+    default:
+      return "none";
+  }
+}
+
+void validate_spec(const BrazilianSpec& s) {
+  const std::string src = "brazilian spec";
+  try {
+    validate(s.material);
+    validate(s.bond);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(src, "material", "", e.what());
+  }
+  auto req = [&](bool ok, const char* key, double v, const std::string& expected) {
+    if (!ok) throw InputError(src, key, num(v), expected);
+  };
+  req(s.sphere_radius_m > 0, "brazilian.sphere_radius_um", s.sphere_radius_m * 1e6, "> 0");
+  req(s.diameter_m >= 12 * s.sphere_radius_m, "brazilian.diameter_mm", s.diameter_m * 1e3,
+      "a disc at least 6 spheres across");
+  req(s.thickness_m >= 4 * s.sphere_radius_m, "brazilian.thickness_mm", s.thickness_m * 1e3,
+      "a disc at least two spheres thick (" + num(4e3 * s.sphere_radius_m) + " mm)");
+  req(s.platen_speed_m_s > 0, "brazilian.platen_speed_m_s", s.platen_speed_m_s, "> 0");
+  req(s.platen_young_Pa > 0, "brazilian.platen_young_Pa", s.platen_young_Pa, "> 0");
+  req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
+  req(s.threads >= 1, "run.threads", s.threads, ">= 1");
+  req(s.damping >= 0 && s.damping < 1, "run.damping", s.damping, "in [0, 1)");
+  req(s.stop_force_fraction > 0 && s.stop_force_fraction < 1, "brazilian.stop_force_fraction",
+      s.stop_force_fraction, "in (0, 1)");
+  req(s.max_closure_rel > 0 && s.max_closure_rel <= 0.5, "brazilian.max_closure_rel",
+      s.max_closure_rel, "in (0, 0.5]");
+}
+
+SnapshotFrame frame_of(const Simulation& sim) {
+  SnapshotFrame f;
+  const Particles& p = sim.particles();
+  f.time_s = sim.time();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    f.position_m.push_back({p.x[i][0], p.x[i][1], p.x[i][2]});
+    f.velocity_m_s.push_back({p.v[i][0], p.v[i][1], p.v[i][2]});
+    f.radius_m.push_back(p.radius[i]);
+  }
+  f.bonds = sim.intact_bonds();
+  return f;
+}
+
+}  // namespace
+
+double splitting_tensile_strength_Pa(double peak_force_N, double diameter_m, double thickness_m) {
+  if (!(diameter_m > 0) || !(thickness_m > 0))
+    throw std::invalid_argument("splitting_tensile_strength_Pa: D and t must be > 0");
+  return 2 * peak_force_N / (std::numbers::pi * diameter_m * thickness_m);  // ISRM 1978
+}
+
+double quasi_static_platen_speed_m_s(double tensile_strength_Pa, const Material& m) {
+  // t_peak = 3·(σ_t/E)·D / (2v) = 50·D/sqrt(E/ρ)  =>  v = 0.03·σ_t / sqrt(E·ρ).
+  return 0.03 * tensile_strength_Pa / std::sqrt(m.young_Pa * m.density_kg_m3);
+}
+
+void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& preset) {
+  if (preset == "default") {
+    c.spheres_across = 20;
+    c.thickness_spheres = 4;
+    c.specimens = 3;
+    c.tolerance_rel = 0.03;
+  } else if (preset == "fast") {
+    c.spheres_across = 12;
+    c.thickness_spheres = 3;
+    c.specimens = 2;
+    c.tolerance_rel = 0.05;
+  } else {
+    throw std::invalid_argument("unknown Brazilian preset \"" + preset + "\"");
+  }
+  c.preset = preset;
+  c.specimen.diameter_m = c.spheres_across * 2 * c.specimen.sphere_radius_m;
+  c.specimen.thickness_m = c.thickness_spheres * 2 * c.specimen.sphere_radius_m;
+}
+
+BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
+  validate_spec(spec);
+  const auto wall0 = std::chrono::steady_clock::now();
+
+  // ---- the disc (MODEL §1.8): axis z, centred at the origin ----
+  Packing disc;
+  if (spec.disc_file) {
+    disc = read_packing_csv(*spec.disc_file);
+  } else {
+    const double rmax = spec.sphere_radius_m * (1 + spec.r_rel_fuzz);
+    const Packing src = source_packing(spec.sphere_radius_m, spec.r_rel_fuzz, spec.packing_seed,
+                                       spec.packing_cache_dir,
+                                       std::hypot(spec.diameter_m, spec.thickness_m) + 4 * rmax);
+    disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
+  }
+  if (disc.size() < 4)
+    throw InputError(spec.disc_file.value_or("brazilian spec"), "brazilian.diameter_mm",
+                     num(spec.diameter_m * 1e3), "a disc of at least 4 spheres");
+
+  Particles parts;
+  double ymin = 1e300, ymax = -1e300;
+  for (std::size_t i = 0; i < disc.size(); ++i) {
+    const Vec3 x(disc.center_m[i][0], disc.center_m[i][1], disc.center_m[i][2]);
+    parts.add_sphere(x, disc.radius_m[i], spec.material.density_kg_m3, 0);
+    ymin = std::min(ymin, x.y() - disc.radius_m[i]);
+    ymax = std::max(ymax, x.y() + disc.radius_m[i]);
+  }
+  const std::size_t n = parts.size();
+  Simulation sim(std::move(parts), spec.material, spec.bond);
+  // Two rigid platens touching the outermost spheres, closing at ±v along y.
+  const Vec3 ey = Vec3::UnitY();
+  Plane bottom, top;
+  bottom.point_m = ymin * ey;
+  bottom.normal = ey;
+  bottom.velocity_m_s = spec.platen_speed_m_s * ey;
+  bottom.young_Pa = spec.platen_young_Pa;
+  top.point_m = ymax * ey;
+  top.normal = -ey;
+  top.velocity_m_s = -spec.platen_speed_m_s * ey;
+  top.young_Pa = spec.platen_young_Pa;
+  sim.add_plane(bottom);
+  sim.add_plane(top);
+  BrazilianResult r;
+  r.bonds_initial = static_cast<long>(sim.create_bonds());
+  sim.set_damping(spec.damping);
+  sim.set_threads(spec.threads);
+  const double dt = spec.dt_safety * sim.critical_time_step();
+  if (!(dt < sim.stability_limit()))
+    throw InputError("brazilian spec", "run.dt_safety", num(spec.dt_safety),
+                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
+                         num(sim.stability_limit()) + " s (MODEL.md 1.6)");
+  sim.set_time_step(dt);
+  r.start_frame = frame_of(sim);
+
+  // ---- load: record the force-closure curve, stop after the peak (MODEL §1.10) ----
+  const double closing_m_s = 2 * spec.platen_speed_m_s;
+  const double max_closure_m = spec.max_closure_rel * spec.diameter_m;
+  const long max_steps = static_cast<long>(std::ceil(max_closure_m / closing_m_s / dt));
+  // Forces averaged over blocks of steps: the record is smooth at the scale of the contact
+  // oscillations; blocks short enough to give about 1000 points up to the closure limit.
+  const long block = std::clamp<long>(max_steps / 1000, 1, 20);
+  Progress progress("brazilian", static_cast<double>(max_steps), "steps", show_progress);
+  double acc = 0;
+  long in_block = 0, steps = 0;
+  while (steps < max_steps) {
+    sim.step();
+    ++steps;
+    // Force of the spheres on each platen along its outward push (compression positive).
+    const double f0 = -sim.plane_force(0).dot(bottom.normal);
+    const double f1 = -sim.plane_force(1).dot(top.normal);
+    acc += 0.5 * (f0 + f1);
+    if (++in_block < block) continue;
+    const double f = acc / in_block;
+    acc = 0;
+    in_block = 0;
+    const double closure = closing_m_s * sim.time();
+    r.closure_m.push_back(closure);
+    r.force_N.push_back(f);
+    if (f > r.peak_force_N) {
+      r.peak_force_N = f;
+      r.closure_at_peak_m = closure;
+    }
+    progress.update(static_cast<double>(steps));
+    // After the peak: the force has dropped (and a crack exists, so early elastic ringing of a
+    // barely loaded disc does not stop the test).
+    if (!sim.broken_bond_events().empty() && f < spec.stop_force_fraction * r.peak_force_N) break;
+  }
+  progress.finish();
+  r.reached_limit = steps >= max_steps;
+  r.tensile_strength_Pa =
+      splitting_tensile_strength_Pa(r.peak_force_N, spec.diameter_m, spec.thickness_m);
+  r.bonds_broken = r.bonds_initial - static_cast<long>(sim.bond_count());
+  const Particles& p = sim.particles();
+  for (const auto& ev : sim.broken_bond_events()) {
+    r.broken_tension += ev.mode == BreakMode::tension;
+    r.broken_shear += ev.mode == BreakMode::shear;
+    r.broken_moment += ev.mode == BreakMode::moment;
+    const Vec3 mid = 0.5 * (p.x[ev.i] + p.x[ev.j]);
+    r.cracks.push_back({ev.i, ev.j, ev.time_s, ev.mode, {mid[0], mid[1], mid[2]}});
+  }
+  r.end_frame = frame_of(sim);
+  r.spheres = static_cast<int>(n);
+  r.steps = steps;
+  r.dt_s = dt;
+  r.diameter_m = spec.diameter_m;
+  r.thickness_m = spec.thickness_m;
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return r;
+}
+
+void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
+                               const std::string& prefix) {
+  SnapshotWriter w(dir, prefix);
+  auto with_ids = [](SnapshotFrame f) {
+    f.fragment_id = fragment_ids(f.radius_m.size(), f.bonds);
+    return f;
+  };
+  w.write(0, with_ids(r.start_frame));
+  w.write(std::max<long>(1, r.steps), with_ids(r.end_frame));
+  write_file_atomically(
+      std::filesystem::path(dir) / (prefix + "_cracks.csv"), [&](std::ostream& o) {
+        o.precision(10);
+        o << "i,j,time_s,mode,x_m,y_m,z_m\n";
+        for (const auto& c : r.cracks)
+          o << c.i << ',' << c.j << ',' << c.time_s << ',' << mode_name(c.mode) << ','
+            << c.midpoint_m[0] << ',' << c.midpoint_m[1] << ',' << c.midpoint_m[2] << '\n';
+      });
+}
+
+namespace {
+
+std::string json_string(const std::string& in) {
+  std::string o = "\"";
+  for (char c : in) {
+    switch (c) {
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+
+std::string full(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+/// The N specimens at one σ_c, cached by value (Brent re-evaluates its bracket ends).
+class Evaluator {
+ public:
+  Evaluator(const BrazilianCalibrationSpec& c, bool progress) : c_(c), progress_(progress) {}
+
+  const BrazilianEvaluation& operator()(double sigma_c) {
+    auto it = cache_.find(sigma_c);
+    if (it != cache_.end()) return it->second;
+    BrazilianEvaluation e;
+    e.normal_cohesion_Pa = sigma_c;
+    double sum = 0, sum2 = 0;
+    for (int k = 0; k < c_.specimens; ++k) {
+      BrazilianSpec s = specimen(k, sigma_c);
+      e.specimens.push_back(run_brazilian(s, false));
+      const double st = e.specimens.back().tensile_strength_Pa;
+      sum += st;
+      sum2 += st * st;
+    }
+    const double nn = c_.specimens;
+    e.mean_Pa = sum / nn;
+    e.std_Pa =
+        nn > 1 ? std::sqrt(std::max(0.0, (sum2 - nn * e.mean_Pa * e.mean_Pa) / (nn - 1))) : 0;
+    history_.push_back(e);
+    if (progress_)
+      std::fprintf(stderr,
+                   "brazilian: sigma_c = %.4g Pa -> sigma_t = %.4g +- %.2g Pa (target %.4g Pa)\n",
+                   sigma_c, e.mean_Pa, e.std_Pa, c_.target_tensile_strength_Pa);
+    return cache_.emplace(sigma_c, std::move(e)).first->second;
+  }
+
+  BrazilianSpec specimen(int k, double sigma_c) const {
+    BrazilianSpec s = c_.specimen;
+    s.material.normal_cohesion_Pa = sigma_c;
+    s.material.shear_cohesion_Pa = c_.shear_to_normal_cohesion * sigma_c;
+    s.packing_seed = c_.seed + static_cast<std::uint64_t>(k);
+    s.orientation_seed = c_.seed + static_cast<std::uint64_t>(k);
+    return s;
+  }
+
+  const std::vector<BrazilianEvaluation>& history() const { return history_; }
+
+  std::exception_ptr error;
+
+ private:
+  const BrazilianCalibrationSpec& c_;
+  bool progress_;
+  std::map<double, BrazilianEvaluation> cache_;
+  std::vector<BrazilianEvaluation> history_;
+};
+
+struct BrentContext {
+  Evaluator* eval;
+  double target;
+};
+
+// GSL is C: exceptions must not cross it. Stored here, rethrown after GSL returns.
+double brent_function(double x, void* params) {
+  auto* ctx = static_cast<BrentContext*>(params);
+  try {
+    return (*ctx->eval)(x).mean_Pa - ctx->target;
+  } catch (...) {
+    if (!ctx->eval->error) ctx->eval->error = std::current_exception();
+    return GSL_NAN;
+  }
+}
+
+}  // namespace
+
+BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c,
+                                               const BrazilianCalibrationOutputs* out) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const std::string file = c.config_file.empty() ? "brazilian spec" : c.config_file;
+  if (!(c.target_tensile_strength_Pa > 0))
+    throw InputError(file, "measured.tensile_strength_Pa", num(c.target_tensile_strength_Pa),
+                     "a positive strength");
+  if (c.specimens < 1) throw InputError(file, "brazilian.specimens", num(c.specimens), ">= 1");
+  if (!(c.tolerance_rel > 0))
+    throw InputError(file, "brazilian.tolerance_rel", num(c.tolerance_rel), "> 0");
+  validate_spec(c.specimen);
+  const double target = c.target_tensile_strength_Pa;
+  const double tol_Pa = c.tolerance_rel * target;
+  const bool progress = out ? out->progress : false;
+  Evaluator eval(c, progress);
+  BrazilianCalibrationResult res;
+  res.target_tensile_strength_Pa = target;
+
+  // ---- starting point and the quasi-static check (MODEL §1.10) ----
+  const double sigma0 = c.specimen.material.normal_cohesion_Pa > 0
+                            ? c.specimen.material.normal_cohesion_Pa
+                            : 3 * target;
+  const BrazilianEvaluation& e0 = eval(sigma0);
+  if (!(e0.mean_Pa > 0))
+    throw RuntimeError("brazilian: the disc carried no load at sigma_c = " + num(sigma0) + " Pa");
+  if (c.quasi_static_check) {
+    // Specimen 0 again at half the platen speed: a quasi-static peak does not depend on it.
+    // Checked first, so a too fast loading is rejected before the calibration's cost.
+    BrazilianSpec slow = eval.specimen(0, sigma0);
+    slow.platen_speed_m_s *= 0.5;
+    const double f_fast = e0.specimens[0].peak_force_N;
+    const double f_slow = run_brazilian(slow, false).peak_force_N;
+    res.quasi_static_change_rel = std::abs(f_slow - f_fast) / f_fast;
+    res.quasi_static_ok = res.quasi_static_change_rel <= c.quasi_static_tolerance;
+    if (!res.quasi_static_ok)
+      throw InputError(file, "brazilian.platen_speed_m_s", full(c.specimen.platen_speed_m_s),
+                       "a slower platen: the loading is too fast, the peak force changed by " +
+                           num(100 * res.quasi_static_change_rel) +
+                           " % at half the speed (quasi_static_tolerance = " +
+                           num(100 * c.quasi_static_tolerance) + " %)");
+  }
+
+  // ---- bracket ----
+  double lo = 0, hi = 0, flo = 0, fhi = 0;
+  double root = sigma0;
+  bool done = std::abs(e0.mean_Pa - target) <= tol_Pa;
+  if (c.bracket_Pa) {
+    lo = (*c.bracket_Pa)[0];
+    hi = (*c.bracket_Pa)[1];
+    flo = eval(lo).mean_Pa - target;
+    fhi = eval(hi).mean_Pa - target;
+    if (flo * fhi > 0)
+      throw InputError(file, "brazilian.bracket_Pa", "[" + full(lo) + ", " + full(hi) + "]",
+                       "a bracket of sigma_c whose simulated sigma_t straddles the target " +
+                           num(target) + " Pa; got sigma_t = " + num(flo + target) + " Pa and " +
+                           num(fhi + target) + " Pa");
+    done = false;
+  } else if (!done) {
+    // σ_t is nearly proportional to σ_c: start at σ_c·(target/σ_t) and widen geometrically.
+    std::map<double, double> f;  // σ_c -> σ_t - target
+    f[sigma0] = e0.mean_Pa - target;
+    double guess = sigma0 * target / e0.mean_Pa;
+    f[guess] = eval(guess).mean_Pa - target;
+    if (std::abs(f[guess]) <= tol_Pa) {
+      root = guess;
+      done = true;
+    }
+    double step = 1.15;
+    for (int expand = 0; !done; ++expand) {
+      bool found = false;
+      for (auto it = f.begin(); std::next(it) != f.end(); ++it) {
+        auto nx = std::next(it);
+        if (it->second * nx->second <= 0) {
+          lo = it->first, flo = it->second, hi = nx->first, fhi = nx->second;
+          found = true;
+          break;
+        }
+      }
+      if (found) break;
+      if (expand >= 8)
+        throw RuntimeError("brazilian: no sigma_c between " + num(f.begin()->first) + " and " +
+                           num(f.rbegin()->first) + " Pa reaches the target sigma_t " +
+                           num(target) + " Pa; give brazilian.bracket_Pa");
+      // All below target: go above the largest; all above: below the smallest.
+      const double x = f.rbegin()->second < 0 ? f.rbegin()->first * step : f.begin()->first / step;
+      f[x] = eval(x).mean_Pa - target;
+      step *= 1.5;
+    }
+  }
+  res.bracket_Pa = {lo, hi};
+
+  // ---- Brent (GSL, handler off, every status checked) ----
+  if (!done) {
+    gsl_set_error_handler_off();
+    BrentContext ctx{&eval, target};
+    gsl_function F{&brent_function, &ctx};
+    gsl_root_fsolver* s = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
+    if (!s) throw RuntimeError("brazilian: gsl_root_fsolver_alloc failed");
+    struct Free {
+      gsl_root_fsolver* s;
+      ~Free() { gsl_root_fsolver_free(s); }
+    } free_solver{s};
+    int status = gsl_root_fsolver_set(s, &F, lo, hi);
+    if (eval.error) std::rethrow_exception(eval.error);
+    if (status != GSL_SUCCESS)
+      throw RuntimeError(std::string("brazilian: gsl_root_fsolver_set: ") + gsl_strerror(status));
+    root = std::abs(flo) < std::abs(fhi) ? lo : hi;
+    bool converged = std::abs(std::min(std::abs(flo), std::abs(fhi))) <= tol_Pa;
+    while (!converged && res.iterations < c.max_iterations) {
+      status = gsl_root_fsolver_iterate(s);
+      ++res.iterations;
+      if (eval.error) std::rethrow_exception(eval.error);
+      if (status != GSL_SUCCESS)
+        throw RuntimeError(std::string("brazilian: gsl_root_fsolver_iterate: ") +
+                           gsl_strerror(status));
+      const double x = gsl_root_fsolver_root(s);
+      lo = gsl_root_fsolver_x_lower(s);
+      hi = gsl_root_fsolver_x_upper(s);
+      const double fx = eval(x).mean_Pa - target;
+      if (std::abs(fx) < std::abs(eval(root).mean_Pa - target)) root = x;
+      converged = std::abs(fx) <= tol_Pa;
+      // A bracket narrower than 0.1 % of σ_c: the noise of σ_t(σ_c) over N packings decides.
+      if (!converged && gsl_root_test_interval(lo, hi, 0, 1e-3) == GSL_SUCCESS) break;
+    }
+    if (!converged)
+      throw RuntimeError("brazilian: Brent did not reach |sigma_t - target| <= " + num(tol_Pa) +
+                         " Pa within " + std::to_string(res.iterations) +
+                         " iterations (best sigma_c = " + num(root) +
+                         " Pa); raise tolerance_rel, specimens or max_iterations");
+    res.bracket_Pa = {lo, hi};
+  }
+
+  // ---- result, slope and uncertainty ----
+  res.final_evaluation = eval(root);
+  res.history = eval.history();
+  res.evaluations = static_cast<int>(res.history.size());
+  res.normal_cohesion_Pa = root;
+  res.shear_cohesion_Pa = c.shear_to_normal_cohesion * root;
+  res.simulated_tensile_strength_Pa = res.final_evaluation.mean_Pa;
+  res.simulated_std_Pa = res.final_evaluation.std_Pa;
+  // Local slope: the secant through the evaluations nearest the root on either side (or the
+  // nearest one, with the proportional fallback σ_t/σ_c).
+  {
+    const BrazilianEvaluation* below = nullptr;
+    const BrazilianEvaluation* above = nullptr;
+    for (const auto& e : res.history) {
+      if (e.normal_cohesion_Pa < root &&
+          (!below || e.normal_cohesion_Pa > below->normal_cohesion_Pa))
+        below = &e;
+      if (e.normal_cohesion_Pa > root &&
+          (!above || e.normal_cohesion_Pa < above->normal_cohesion_Pa))
+        above = &e;
+    }
+    const BrazilianEvaluation& me = res.final_evaluation;
+    double slope = me.mean_Pa / root;
+    if (below && above)
+      slope = (above->mean_Pa - below->mean_Pa) /
+              (above->normal_cohesion_Pa - below->normal_cohesion_Pa);
+    else if (below || above) {
+      const BrazilianEvaluation* o = below ? below : above;
+      slope = (me.mean_Pa - o->mean_Pa) / (root - o->normal_cohesion_Pa);
+    }
+    if (!(slope > 0)) slope = me.mean_Pa / root;  // noise made the secant useless
+    res.slope_dsigma_t_dsigma_c = slope;
+    res.normal_cohesion_uncertainty_Pa =
+        res.simulated_std_Pa / std::sqrt(static_cast<double>(c.specimens)) / slope;
+  }
+  res.material = c.specimen.material;
+  res.material.normal_cohesion_Pa = res.normal_cohesion_Pa;
+  res.material.shear_cohesion_Pa = res.shear_cohesion_Pa;
+  res.bond = c.specimen.bond;
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  if (out && !out->dir.empty()) write_calibration_outputs(c, res, out->dir, out->snapshots);
+  return res;
+}
+
+void write_calibration_outputs(const BrazilianCalibrationSpec& c,
+                               const BrazilianCalibrationResult& res, const std::string& dir_s,
+                               bool snapshots) {
+  const std::filesystem::path dir(dir_s);
+  ensure_directory(dir);
+  write_file_atomically(dir / "brazilian.csv", [&](std::ostream& o) {
+    o.precision(10);
+    o << "specimen,normal_cohesion_Pa,displacement_m,force_N\n";
+    for (const auto& e : res.history)
+      for (std::size_t k = 0; k < e.specimens.size(); ++k) {
+        const auto& r = e.specimens[k];
+        for (std::size_t i = 0; i < r.force_N.size(); ++i)
+          o << k << ',' << e.normal_cohesion_Pa << ',' << r.closure_m[i] << ',' << r.force_N[i]
+            << '\n';
+      }
+  });
+  if (snapshots) {
+    const auto sdir = dir / "snapshots";
+    ensure_directory(sdir);
+    for (std::size_t k = 0; k < res.final_evaluation.specimens.size(); ++k)
+      write_brazilian_snapshots(res.final_evaluation.specimens[k], sdir.string(),
+                                "specimen_" + std::to_string(k));
+  }
+  std::ostringstream hdr;
+  hdr << "Calibrated by pulvis " << version << " (calibrate_breakage brazilian)\n"
+      << "from " << c.config_file << ": target sigma_t = " << num(c.target_tensile_strength_Pa)
+      << " Pa, simulated " << num(res.simulated_tensile_strength_Pa) << " +- "
+      << num(res.simulated_std_Pa) << " Pa (std over " << c.specimens << " specimens)\n"
+      << "normal_cohesion_Pa = " << num(res.normal_cohesion_Pa) << " +- "
+      << num(res.normal_cohesion_uncertainty_Pa) << " Pa (std/sqrt(N) through the slope)\n"
+      << "disc: " << num(c.specimen.diameter_m * 1e3) << " mm x "
+      << num(c.specimen.thickness_m * 1e3) << " mm, spheres of "
+      << num(c.specimen.sphere_radius_m * 1e6) << " um radius";
+  write_file_atomically(dir / "material.toml", [&](std::ostream& o) {
+    o << material_toml(res.material, res.bond, hdr.str());
+  });
+  long spheres =
+      res.final_evaluation.specimens.empty() ? 0 : res.final_evaluation.specimens[0].spheres;
+  write_file_atomically(dir / "calibration.json", [&](std::ostream& o) {
+    o << "{\n"
+      << "  \"pulvis_version\": " << json_string(version) << ",\n"
+      << "  \"target_tensile_strength_Pa\": " << full(res.target_tensile_strength_Pa) << ",\n"
+      << "  \"simulated_tensile_strength_Pa\": " << full(res.simulated_tensile_strength_Pa) << ",\n"
+      << "  \"simulated_std_Pa\": " << full(res.simulated_std_Pa) << ",\n"
+      << "  \"normal_cohesion_Pa\": " << full(res.normal_cohesion_Pa) << ",\n"
+      << "  \"normal_cohesion_uncertainty_Pa\": " << full(res.normal_cohesion_uncertainty_Pa)
+      << ",\n"
+      << "  \"shear_cohesion_Pa\": " << full(res.shear_cohesion_Pa) << ",\n"
+      << "  \"shear_to_normal_cohesion\": " << full(c.shear_to_normal_cohesion) << ",\n"
+      << "  \"slope_dsigma_t_dsigma_c\": " << full(res.slope_dsigma_t_dsigma_c) << ",\n"
+      << "  \"specimens\": " << c.specimens << ",\n"
+      << "  \"seed\": " << c.seed << ",\n"
+      << "  \"iterations\": " << res.iterations << ",\n"
+      << "  \"evaluations\": " << res.evaluations << ",\n"
+      << "  \"bracket_Pa\": [" << full(res.bracket_Pa[0]) << ", " << full(res.bracket_Pa[1])
+      << "],\n"
+      << "  \"tolerance_rel\": " << full(c.tolerance_rel) << ",\n"
+      << "  \"preset\": " << json_string(c.preset) << ",\n"
+      << "  \"diameter_mm\": " << full(c.specimen.diameter_m * 1e3) << ",\n"
+      << "  \"thickness_mm\": " << full(c.specimen.thickness_m * 1e3) << ",\n"
+      << "  \"sphere_radius_um\": " << full(c.specimen.sphere_radius_m * 1e6) << ",\n"
+      << "  \"spheres_per_specimen\": " << spheres << ",\n"
+      << "  \"platen_speed_m_s\": " << full(c.specimen.platen_speed_m_s) << ",\n"
+      << "  \"quasi_static_check\": " << (c.quasi_static_check ? "true" : "false") << ",\n"
+      << "  \"quasi_static_change_rel\": " << full(res.quasi_static_change_rel) << ",\n"
+      << "  \"quasi_static_tolerance\": " << full(c.quasi_static_tolerance) << ",\n"
+      << "  \"per_specimen_tensile_strength_Pa\": [";
+    for (std::size_t k = 0; k < res.final_evaluation.specimens.size(); ++k)
+      o << (k ? ", " : "") << full(res.final_evaluation.specimens[k].tensile_strength_Pa);
+    o << "],\n  \"history\": [";
+    for (std::size_t h = 0; h < res.history.size(); ++h)
+      o << (h ? ", " : "") << "{\"normal_cohesion_Pa\": " << full(res.history[h].normal_cohesion_Pa)
+        << ", \"mean_Pa\": " << full(res.history[h].mean_Pa)
+        << ", \"std_Pa\": " << full(res.history[h].std_Pa) << "}";
+    o << "],\n"
+      << "  \"wall_s\": " << full(res.wall_s) << ",\n"
+      << "  \"config_file\": " << json_string(c.config_file) << ",\n"
+      << "  \"config\": " << json_string(c.config_text) << "\n"
+      << "}\n";
+  });
+}
+
+}  // namespace pulvis::dem

@@ -1,0 +1,179 @@
+// Scene readers (dem/scene_config.hpp): every key reaches its struct field in SI units, bad input
+// is an InputError naming the key, and a written material file reads back to the same values.
+#include <catch2/catch.hpp>
+#include <string>
+
+#include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "dem/brazilian.hpp"
+#include "dem/scene_config.hpp"
+
+using namespace pulvis;
+using namespace pulvis::dem;
+
+namespace {
+const std::string kMaterial = R"(
+[material]
+young_Pa = 2e9
+stiffness_ratio = 0.4
+density_kg_m3 = 1300
+friction_deg = 30
+normal_cohesion_Pa = 5e6
+shear_cohesion_Pa = 2.5e6
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+)";
+const std::string kScene = kMaterial + R"(
+[agglomerate]
+diameter_mm = 1.5
+sphere_radius_um = 100
+seed = 4
+[impact]
+target = "agglomerate"
+speed_m_s = 12
+[run]
+dt_safety = 0.4
+end_time_s = 1e-4
+threads = 2
+)";
+
+std::string error_of(const std::string& text) {
+  try {
+    read_impact_scene(parse_toml(text, "scene.toml"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+std::string brazilian_error_of(const std::string& text) {
+  try {
+    read_brazilian_config(parse_toml(text, "coal.toml"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST_CASE("impact scene: keys reach the spec in SI units", "[scene_config]") {
+  const ImpactSpec s = read_impact_scene(parse_toml(kScene, "scene.toml"));
+  CHECK(s.material.young_Pa == 2e9);
+  CHECK(s.material.interaction_ratio == 1.05);
+  CHECK(s.agglomerate.diameter_m == Approx(1.5e-3));
+  CHECK(s.agglomerate.sphere_radius_m == Approx(100e-6));
+  CHECK(s.agglomerate.seed == 4);
+  CHECK(!s.agglomerate.packing_file);
+  CHECK(s.target == ImpactSpec::Target::agglomerate);
+  CHECK(s.speed_m_s == 12);
+  CHECK(s.dt_safety == 0.4);
+  CHECK(s.end_time_s == 1e-4);
+  CHECK(s.threads == 2);
+  CHECK(s.damping == 0);
+  CHECK(s.bond.area == BondOptions::Area::pi_r2);  // MODEL §1.4 defaults
+  CHECK(s.bond.equilibrium == BondOptions::Equilibrium::initial);
+  CHECK(s.bond.moments);
+}
+
+TEST_CASE("impact scene: the shipped examples read", "[scene_config]") {
+  const std::string dir = std::string(PULVIS_SOURCE_DIR) + "/data/scenes/";
+  const ImpactSpec plane = read_impact_scene(load_toml(dir + "impact_plane.toml"));
+  CHECK(plane.target == ImpactSpec::Target::plane);
+  CHECK(plane.target_young_Pa == 210e9);
+  // impact_pair.toml takes its material from data/coal/shangwan_1-2.toml via material_file.
+  const ImpactSpec pair = read_impact_scene(load_toml(dir + "impact_pair.toml"));
+  CHECK(pair.target == ImpactSpec::Target::agglomerate);
+  CHECK(pair.material.young_Pa == 23.87e9);
+  CHECK(pair.material.shear_cohesion_Pa == 3.95e6);
+}
+
+TEST_CASE("impact scene: bad input names the key", "[scene_config]") {
+  CHECK_THAT(error_of(kScene + "\n[bond]\nareas = \"r2\"\n"),
+             Catch::Matchers::Contains("bond.areas"));
+  std::string neg = kScene;
+  neg.replace(neg.find("young_Pa = 2e9"), 14, "young_Pa = -2e9");
+  CHECK_THAT(error_of(neg), Catch::Matchers::Contains("material.young_Pa"));
+  std::string dt = kScene;
+  dt.replace(dt.find("dt_safety = 0.4"), 15, "dt_safety = 3.0");
+  CHECK_THAT(error_of(dt), Catch::Matchers::Contains("run.dt_safety"));
+  CHECK_THAT(error_of("material_file = \"x.toml\"\n" + kScene),
+             Catch::Matchers::Contains("material_file"));
+  std::string tgt = kScene;
+  tgt.replace(tgt.find("\"agglomerate\""), 13, "\"wall\"");
+  CHECK_THAT(error_of(tgt), Catch::Matchers::Contains("impact.target"));
+  // Generator keys together with a packing file are contradictory.
+  std::string both = kScene;
+  both.replace(both.find("diameter_mm"), 0, "packing = \"a.csv\"\n");
+  CHECK_THAT(error_of(both), Catch::Matchers::Contains("agglomerate.diameter_mm"));
+}
+
+TEST_CASE("material file: written and read back unchanged", "[scene_config]") {
+  Material m;
+  m.young_Pa = 3.66e9;
+  m.stiffness_ratio = 0.46;
+  m.normal_cohesion_Pa = 1.234567891e6;
+  m.shear_cohesion_Pa = 0.61728394e6;
+  m.interaction_ratio = 1.1;
+  m.restitution = 0.7;
+  BondOptions b;
+  b.area = BondOptions::Area::r2;
+  b.moments = false;
+  b.moment_strength_Pa = 4e6;
+  const std::string text = material_toml(m, b, "line one\nline two");
+  const TomlDoc doc = parse_toml(text, "material.toml");
+  const auto mb = read_scene_material(doc);
+  CHECK(mb.material.young_Pa == m.young_Pa);
+  CHECK(mb.material.normal_cohesion_Pa == Approx(m.normal_cohesion_Pa).epsilon(1e-9));
+  CHECK(mb.material.shear_cohesion_Pa == Approx(m.shear_cohesion_Pa).epsilon(1e-9));
+  CHECK(mb.material.interaction_ratio == m.interaction_ratio);
+  CHECK(mb.material.restitution == m.restitution);
+  CHECK(mb.bond.area == BondOptions::Area::r2);
+  CHECK(!mb.bond.moments);
+  REQUIRE(mb.bond.moment_strength_Pa);
+  CHECK(*mb.bond.moment_strength_Pa == 4e6);
+}
+
+TEST_CASE("brazilian config: coal file, presets and bad input", "[scene_config][brazilian]") {
+  const std::string coal = std::string(PULVIS_SOURCE_DIR) + "/data/coal/shangwan_1-2.toml";
+  const auto c = read_brazilian_config(load_toml(coal));
+  CHECK(c.target_tensile_strength_Pa == 2.10e6);
+  CHECK(c.shear_to_normal_cohesion == Approx(0.5));  // 3.95/7.9 in the file
+  CHECK(c.preset == "default");
+  CHECK(c.specimen.diameter_m == Approx(20 * 200e-6));  // 20 spheres of 100 µm radius across
+  CHECK(c.specimen.thickness_m == Approx(4 * 200e-6));
+  CHECK(c.specimen.damping == 0.2);
+  // Default speed v = 0.03·σ_t/sqrt(E·ρ) (quasi_static_platen_speed_m_s).
+  CHECK(c.specimen.platen_speed_m_s == Approx(0.03 * 2.1e6 / std::sqrt(23.87e9 * 1429.0)));
+  const auto fast = read_brazilian_config(load_toml(coal), "fast");
+  CHECK(fast.specimen.diameter_m == Approx(12 * 200e-6));
+  CHECK(fast.specimens == 2);
+  const auto ex = read_brazilian_config(
+      load_toml(std::string(PULVIS_SOURCE_DIR) + "/data/scenes/brazilian_fast.toml"));
+  CHECK(ex.preset == "fast");
+  CHECK(ex.specimen.material.young_Pa == 23.87e9);
+
+  const std::string base = "[measured]\ntensile_strength_Pa = 2e6\n" + kMaterial;
+  CHECK(brazilian_error_of(base).empty());
+  CHECK_THAT(brazilian_error_of("[measured]\ntensile_strength_Pa = 0\n" + kMaterial),
+             Catch::Matchers::Contains("measured.tensile_strength_Pa"));
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nthickness_spheres = 1.5\n"),
+             Catch::Matchers::Contains("brazilian.thickness_spheres"));
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nthickness_mm = 0.3\n"),
+             Catch::Matchers::Contains("brazilian.thickness_mm"));
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nbracket_Pa = [5e6, 1e6]\n"),
+             Catch::Matchers::Contains("brazilian.bracket_Pa"));
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nspheres = 3\n"),
+             Catch::Matchers::Contains("brazilian.spheres"));
+  const auto d = read_brazilian_config(
+      parse_toml(base + "[brazilian]\ndiameter_mm = 2\nthickness_mm = 0.8\nspecimens = 4\n", "c"));
+  CHECK(d.specimen.diameter_m == Approx(2e-3));
+  CHECK(d.specimen.thickness_m == Approx(0.8e-3));
+  CHECK(d.specimens == 4);
+}
+
+TEST_CASE("splitting tensile strength: sigma_t = 2F/(pi D t) on a hand case", "[brazilian]") {
+  // ISRM 1978 disc: F = 10 kN, D = 54 mm, t = 27 mm: 2·1e4/(π·0.054·0.027) = 4.36639 MPa
+  // (computed by hand: π·0.054·0.027 = 4.58044e-3 m²).
+  CHECK(splitting_tensile_strength_Pa(1e4, 0.054, 0.027) == Approx(4.36639e6).epsilon(1e-5));
+  CHECK_THROWS_AS(splitting_tensile_strength_Pa(1, 0, 1), std::invalid_argument);
+}
