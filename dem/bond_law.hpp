@@ -3,6 +3,7 @@
 // spring about u_eq, incremental shear spring, incremental bending and twisting moments from the
 // relative angular velocity, tension / Mohr-Coulomb shear / optional moment breakage. A broken
 // bond becomes a frictional contact (contact_law.hpp) in the same step.
+#include <algorithm>
 #include <cmath>
 
 #include "dem/contact_law.hpp"
@@ -32,20 +33,27 @@ struct BondStep {
 };
 
 /// One step of an intact bond. On breakage the record is turned into a frictional contact
-/// (intact = false, moments dropped, shear capped at max(F_n, 0)·tan φ; a pair in tension keeps
-/// no history) and the released elastic energy is returned.
+/// (intact = false, moments dropped, overlap measured from u_ref = max(u_eq, 0), shear capped
+/// at F_n·tan φ; a pair in tension keeps no history) and the released elastic energy is
+/// returned.
 template <bool Moments, bool Friction>
 inline BondStep intact_bond_force(Bond& b, const PairGeometry& g, double tan_phi, double dt) {
   BondStep out;
+  const double fn_old = b.fn;
   b.fn = b.kn * (g.u_n_m - b.u_eq);  // F_n = K_n·(u_n - u_eq), compression positive
   rotate_into_tangent_plane(b.fs, g.n);
-  const Vec3 vt = g.v_rel_m_s - g.n.dot(g.v_rel_m_s) * g.n;
-  b.fs -= (b.ks * dt) * vt;  // F_s <- rotated F_s - K_s·Δu_s
+  const Vec3 fs_old = b.fs;
+  const Vec3 dus = (g.v_rel_m_s - g.n.dot(g.v_rel_m_s) * g.n) * dt;
+  b.fs -= b.ks * dus;  // F_s <- rotated F_s - K_s·Δu_s
+  [[maybe_unused]] Vec3 mb_old = Vec3::Zero(), dbend = Vec3::Zero();
+  [[maybe_unused]] double mtw_old = 0, dtw = 0;
   if constexpr (Moments) {
     // Δθ = (ω_j - ω_i)·dt split into twist about n and bending (MODEL §1.4).
-    const double dtw = g.n.dot(g.omega_rel) * dt;
-    const Vec3 dbend = g.omega_rel * dt - dtw * g.n;
+    dtw = g.n.dot(g.omega_rel) * dt;
+    dbend = g.omega_rel * dt - dtw * g.n;
     rotate_into_tangent_plane(b.mb, g.n);
+    mb_old = b.mb;
+    mtw_old = b.mtw;
     b.mb -= b.kr * dbend;
     b.mtw -= b.ktw * dtw;
   }
@@ -65,14 +73,19 @@ inline BondStep intact_bond_force(Bond& b, const PairGeometry& g, double tan_phi
     if constexpr (Moments) out.moment_on_j = b.mb + b.mtw * g.n;
     return out;
   }
-  // Breakage (irreversible): the stored energy of the trial state minus what the new contact
-  // keeps is released.
-  const double before = bond_elastic_energy(b);
+  // Breakage (irreversible). Energy before the step plus the work done on the pair during it
+  // (mean of old and new forces over the step's increments, the trapezoid that leapfrog's
+  // kinetic energy balance implies; exact for an unbroken linear spring) minus what the new
+  // contact stores is released.
+  double before = 0.5 * fn_old * fn_old / b.kn + 0.5 * fs_old.squaredNorm() / b.ks;
+  if (b.kr > 0) before += 0.5 * mb_old.squaredNorm() / b.kr;
+  if (b.ktw > 0) before += 0.5 * mtw_old * mtw_old / b.ktw;
   b.intact = false;
   b.mb.setZero();
   b.mtw = 0;
-  if (g.u_n_m > 0) {
-    b.fn = b.kn * g.u_n_m;
+  const double u_ref = std::max(b.u_eq, 0.0);
+  if (g.u_n_m > u_ref) {
+    b.fn = b.kn * (g.u_n_m - u_ref);
     if constexpr (Friction) {
       const double fmax = b.fn * tan_phi;
       const double s2 = b.fs.squaredNorm();
@@ -84,23 +97,29 @@ inline BondStep intact_bond_force(Bond& b, const PairGeometry& g, double tan_phi
     b.fn = 0;
     b.fs.setZero();
   }
+  const double du_n = (g.u_n_m - b.u_eq) - fn_old / b.kn;
+  double work = 0.5 * (fn_old + b.fn) * du_n - 0.5 * (fs_old + b.fs).dot(dus);
+  if constexpr (Moments) work -= 0.5 * mb_old.dot(dbend) + 0.5 * mtw_old * dtw;
+  out.released_J = before + work - broken_bond_elastic_energy(b);
   out.broke = mode;
-  out.released_J = before - broken_bond_elastic_energy(b);
   out.force_on_j = b.fn * g.n + b.fs;
   return out;
 }
 
-/// A broken bond acting as a frictional contact (u_n > 0 checked here: apart, history reset).
+/// A broken bond acting as a frictional contact from u_ref = max(u_eq, 0): no force (and the
+/// history reset) while u_n <= u_ref.
 template <bool Friction, bool Viscous>
 inline Vec3 broken_bond_force(Bond& b, const PairGeometry& g, double tan_phi, double dt,
                               KernelEnergy& e) {
-  if (g.u_n_m <= 0) {
+  const double u = g.u_n_m - std::max(b.u_eq, 0.0);
+  if (u <= 0) {
     b.fn = 0;
     b.fs.setZero();
+    if constexpr (Viscous) e.viscous_J += dashpot_tail_J(b.fv, g.n, g.v_rel_m_s, dt);
     return Vec3::Zero();
   }
-  return frictional_contact_force<Friction, Viscous>(b.kn, b.ks, b.cn, tan_phi, b.fs, b.fn, g, dt,
-                                                     e);
+  return frictional_contact_force<Friction, Viscous>(b.kn, b.ks, b.cn, tan_phi, b.fs, b.fn, b.fv, u,
+                                                     g, dt, e);
 }
 
 }  // namespace pulvis::dem

@@ -37,49 +37,72 @@ inline void rotate_into_tangent_plane(Vec3& s, const Vec3& n) {
   if (p2 > 0.0) s *= std::sqrt(s2 / p2);
 }
 
+/// Energy dissipated by one capped shear increment: the work of the mean force
+/// (old + new)/2 over the step's displacement (old - trial)/ks (the trapezoid that leapfrog's
+/// kinetic energy balance implies) minus the change of stored energy. Steady sliding gives
+/// F_max·δ (Yade's formula); at slip onset it stays exact.
+inline double slip_dissipation_J(const Vec3& old_f, const Vec3& trial, const Vec3& capped,
+                                 double ks) {
+  return ((old_f + capped).dot(trial - old_f) + old_f.squaredNorm() - capped.squaredNorm()) /
+         (2.0 * ks);
+}
+
 /// Energy bookkeeping of one kernel call [J].
 struct KernelEnergy {
   double friction_J = 0;
   double viscous_J = 0;
 };
 
-/// Frictional contact on the history (fs, fn) for a pair with overlap g.u_n_m > 0.
-/// Returns the force on j. ks = stiffness_ratio·kn.
+/// Frictional contact on the history (fs, fn, fv) for a pair with overlap u = g.u_n_m - u_ref
+/// > 0 (u_ref = 0 for contacts). Returns the force on j. ks = stiffness_ratio·kn.
+/// Dashpot work is booked with the mean normal velocity over the step, (v_n(t-dt/2) +
+/// v_n(t+dt/2))/2, the same average the kinetic energy uses: half now, half at the next call
+/// (or when the contact ends, see dashpot_tail_J).
 template <bool Friction, bool Viscous>
 inline Vec3 frictional_contact_force(double kn, double ks, double cn, double tan_phi, Vec3& fs,
-                                     double& fn, const PairGeometry& g, double dt,
-                                     KernelEnergy& e) {
-  fn = kn * g.u_n_m;  // no tension: callers only pass u_n > 0
+                                     double& fn, double& fv, double u, const PairGeometry& g,
+                                     double dt, KernelEnergy& e) {
+  fn = kn * u;  // no tension: callers only pass u > 0
   Vec3 force = fn * g.n;
   if constexpr (Friction) {
     rotate_into_tangent_plane(fs, g.n);
     const Vec3 vt = g.v_rel_m_s - g.n.dot(g.v_rel_m_s) * g.n;
+    const Vec3 fs_old = fs;
     fs -= (ks * dt) * vt;
     const double fmax = fn * tan_phi;
     const double s2 = fs.squaredNorm();
     if (s2 > fmax * fmax) {
-      const double s = std::sqrt(s2);
-      // Plastic slip (s - fmax)/ks under the force fmax (Yade's plastic dissipation).
-      e.friction_J += (s - fmax) * fmax / ks;
-      fs *= fmax / s;
+      const Vec3 trial = fs;
+      fs *= fmax / std::sqrt(s2);
+      e.friction_J += slip_dissipation_J(fs_old, trial, fs, ks);
     }
     force += fs;
   } else {
     (void)ks;
     (void)tan_phi;
     (void)fs;
-    (void)dt;
   }
   if constexpr (Viscous) {
     const double vn = g.n.dot(g.v_rel_m_s);
     // Dashpot on the total normal force, not clipped: the contact then ends after exactly half
     // a damped period and the restitution coefficient is e (MODEL §1.5).
-    force -= (cn * vn) * g.n;
-    e.viscous_J += cn * vn * vn * dt;
+    e.viscous_J -= 0.5 * fv * vn * dt;  // second half of the previous step's dashpot work
+    fv = -cn * vn;
+    force += fv * g.n;
+    e.viscous_J -= 0.5 * fv * vn * dt;
   } else {
     (void)cn;
+    (void)fv;
   }
   return force;
+}
+
+/// Dashpot work still owed by a contact that ended (fv from its last step, vn now) [J].
+inline double dashpot_tail_J(double& fv, const Vec3& r, const Vec3& v_rel, double dt) {
+  if (fv == 0.0) return 0.0;
+  const double w = -0.5 * fv * v_rel.dot(r) / r.norm() * dt;
+  fv = 0.0;
+  return w;
 }
 
 /// Contact kernel on a Contact record. The caller has checked overlap (u_n > 0).
@@ -87,7 +110,7 @@ template <bool Friction, bool Viscous>
 inline Vec3 contact_force(Contact& c, const PairGeometry& g, double ks_over_kn, double tan_phi,
                           double dt, KernelEnergy& e) {
   return frictional_contact_force<Friction, Viscous>(c.kn, ks_over_kn * c.kn, c.cn, tan_phi, c.fs,
-                                                     c.fn, g, dt, e);
+                                                     c.fn, c.fv, g.u_n_m, g, dt, e);
 }
 
 /// Elastic energy stored in a contact [J].

@@ -42,12 +42,15 @@ struct Contact {
   double cn = 0;            ///< viscous coefficient c_n = 2·β·sqrt(m_eff·K_n) [N·s/m]
   Vec3 fs = Vec3::Zero();   ///< shear force on j [N]
   double fn = 0;            ///< elastic normal force [N] (>= 0)
+  double fv = 0;            ///< dashpot force of the last step along n [N] (energy book)
 };
 
 enum class BreakMode : std::uint8_t { none = 0, tension, shear, moment };
 
 /// Cohesive bond (MODEL §1.4). After breaking it stays in the bond array as a frictional
-/// contact (state broken) until the next neighbour-list rebuild hands it to the contact list.
+/// contact (intact = false) measuring its overlap from max(u_eq, 0), so a stress-free bonded
+/// packing stays stress-free; once the spheres are apart (u_n <= 0) the next neighbour-list
+/// rebuild removes it and the pair is an ordinary contact.
 struct Bond {
   std::int32_t i = 0, j = 0;
   Vec3i k = Vec3i::Zero();
@@ -61,6 +64,7 @@ struct Bond {
   double fn = 0;                           ///< normal force, compression positive [N]
   Vec3 mb = Vec3::Zero();                  ///< bending moment on j [N·m]
   double mtw = 0;                          ///< twisting moment on j about n [N·m]
+  double fv = 0;                           ///< dashpot force of the last step (broken bond)
 };
 
 }  // namespace pulvis::dem

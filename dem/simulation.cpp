@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -78,6 +79,7 @@ std::size_t Simulation::add_plane(const Plane& plane) {
   plane_force_.push_back(Vec3::Zero());
   plane_shear_.emplace_back(p_.size(), Vec3::Zero());
   plane_fn_.emplace_back(p_.size(), 0.0);
+  plane_fv_.emplace_back(p_.size(), 0.0);
   dt_dirty_ = true;
   return planes_.size() - 1;
 }
@@ -138,6 +140,7 @@ std::size_t Simulation::create_bonds() {
     b.a_s = mat_.shear_cohesion_Pa * area;
     b.m_max = bopt_.moment_strength_Pa ? *bopt_.moment_strength_Pa * area * rmin : 0.0;
     b.u_eq = bopt_.equilibrium == BondOptions::Equilibrium::initial ? Ri + Rj - d : 0.0;
+    b.fn = b.kn * (Ri + Rj - d - b.u_eq);  // "touching" bonds across a gap start in tension
     const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
     b.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), b.kn);
     bonds_.push_back(b);
@@ -260,25 +263,31 @@ void Simulation::rebuild_neighbors() {
   }
   nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr);
 
-  // Histories to carry over: touching contacts and broken bonds (which leave the bond array
-  // now). Intact bonds exclude their pair from the contact list.
+  // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
+  // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
+  // their pair from the contact list; broken bonds that are apart are dropped.
   struct Hist {
     Key key;
     Vec3 fs;
-    double fn;
+    double fn, fv;
   };
   std::vector<Hist> hist;
   for (const auto& c : contacts_)
-    if (c.fn != 0 || !c.fs.isZero(0.0)) hist.push_back({key_of(c.i, c.j, c.k), c.fs, c.fn});
+    if (c.fn != 0 || c.fv != 0 || !c.fs.isZero(0.0))
+      hist.push_back({key_of(c.i, c.j, c.k), c.fs, c.fn, c.fv});
   std::vector<Key> bonded;
   std::size_t kept = 0;
   for (const auto& b : bonds_) {
-    if (b.intact) {
-      bonded.push_back(key_of(b.i, b.j, b.k));
-      bonds_[kept++] = b;
-    } else if (b.fn != 0 || !b.fs.isZero(0.0)) {
-      hist.push_back({key_of(b.i, b.j, b.k), b.fs, b.fn});
+    bool keep = b.intact || b.fv != 0;
+    if (!keep) {
+      Vec3 r = p_.x[b.j] - p_.x[b.i];
+      if (cell_) r += cell_->shift(b.k);
+      const double rs = p_.radius[b.i] + p_.radius[b.j];
+      keep = r.squaredNorm() < rs * rs;
     }
+    if (!keep) continue;
+    bonded.push_back(key_of(b.i, b.j, b.k));
+    bonds_[kept++] = b;
   }
   bonds_.resize(kept);
   std::sort(hist.begin(), hist.end(), [](const Hist& a, const Hist& b) { return a.key < b.key; });
@@ -305,6 +314,7 @@ void Simulation::rebuild_neighbors() {
     if (ih < hist.size() && hist[ih].key == key) {
       c.fs = hist[ih].fs;
       c.fn = hist[ih].fn;
+      c.fv = hist[ih].fv;
     }
     contacts_.push_back(c);
   }
@@ -370,6 +380,7 @@ void Simulation::compute_forces() {
       if (!b.intact && d2 >= (R[i] + R[j]) * (R[i] + R[j])) {
         b.fn = 0;
         b.fs.setZero();
+        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vj - v[i], dt);
         continue;
       }
       const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
@@ -410,6 +421,8 @@ void Simulation::compute_forces() {
       if (d2 >= rs * rs) {
         c.fn = 0;
         if constexpr (Friction) c.fs.setZero();
+        // The contact ended: the second half of its last dashpot work (vn has no rotational part).
+        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vj - v[i], dt);
         continue;
       }
       const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
@@ -451,57 +464,76 @@ void Simulation::compute_forces() {
 
 template <bool Friction, bool Viscous>
 static void plane_contacts(Particles& p, Plane& pl, std::vector<Vec3>& shear,
-                           std::vector<double>& fn_store, const Material& mat, double beta,
-                           double tphi, double dt, int nt, Vec3& plane_force, double& work,
+                           std::vector<double>& fn_store, std::vector<double>& fv_store,
+                           const Material& mat, double beta, double tphi, double dt, int nt,
+                           std::array<double, 8>* part, Vec3& plane_force, double& work,
                            double& friction_J, double& viscous_J) {
   const std::ptrdiff_t n = std::ptrdiff_t(p.size());
   const double E = mat.young_Pa;
-  double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
   const Vec3 nrm = pl.normal;
   const Vec3 V = pl.velocity_m_s;
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1) \
-    reduction(+ : fx, fy, fz, wk, fr, vi)
-  for (std::ptrdiff_t q = 0; q < n; ++q) {
-    const double R = p.radius[q];
-    const double u = R - (p.x[q] - pl.point_m).dot(nrm);
-    if (u <= 0) {
-      fn_store[q] = 0;
-      shear[q].setZero();
-      continue;
-    }
-    // The plane acts as a sphere of the same radius and modulus E_p (Yade convention).
-    const double kn = normal_stiffness(E, R, pl.young_Pa, R);
-    const double arm = R - 0.5 * u;
-    const Vec3 vrel = p.v[q] - arm * p.omega[q].cross(nrm) - V;  // sphere's contact point - plane
-    const double fn = kn * u;
-    fn_store[q] = fn;
-    Vec3 force = fn * nrm;  // on the sphere
-    if constexpr (Friction) {
-      const double ks = mat.stiffness_ratio * kn;
-      Vec3& fs = shear[q];
-      const Vec3 vt = vrel - nrm.dot(vrel) * nrm;
-      fs -= (ks * dt) * vt;
-      const double fmax = fn * tphi;
-      const double s2 = fs.squaredNorm();
-      if (s2 > fmax * fmax) {
-        const double s = std::sqrt(s2);
-        fr += (s - fmax) * fmax / ks;
-        fs *= fmax / s;
+  // Per-thread partial sums combined in thread order (an OpenMP reduction's order is unspecified).
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+    double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t q = 0; q < n; ++q) {
+      const double R = p.radius[q];
+      const double u = R - (p.x[q] - pl.point_m).dot(nrm);
+      if (u <= 0) {
+        fn_store[q] = 0;
+        shear[q].setZero();
+        if constexpr (Viscous) {
+          vi -= 0.5 * fv_store[q] * nrm.dot(p.v[q] - V) * dt;  // dashpot tail (see contact_law)
+          fv_store[q] = 0;
+        }
+        continue;
       }
-      force += fs;
-      p.t[q] += (-arm * nrm).cross(fs);
+      // The plane acts as a sphere of the same radius and modulus E_p (Yade convention).
+      const double kn = normal_stiffness(E, R, pl.young_Pa, R);
+      const double arm = R - 0.5 * u;
+      const Vec3 vrel = p.v[q] - arm * p.omega[q].cross(nrm) - V;  // sphere's contact point - plane
+      const double fn = kn * u;
+      fn_store[q] = fn;
+      Vec3 force = fn * nrm;  // on the sphere
+      if constexpr (Friction) {
+        const double ks = mat.stiffness_ratio * kn;
+        Vec3& fs = shear[q];
+        const Vec3 vt = vrel - nrm.dot(vrel) * nrm;
+        fs -= (ks * dt) * vt;
+        const double fmax = fn * tphi;
+        const double s2 = fs.squaredNorm();
+        if (s2 > fmax * fmax) {
+          const double s = std::sqrt(s2);
+          fr += (s - fmax) * fmax / ks;
+          fs *= fmax / s;
+        }
+        force += fs;
+        p.t[q] += (-arm * nrm).cross(fs);
+      }
+      if constexpr (Viscous) {
+        const double cn = viscous_coefficient(beta, p.mass[q], kn);
+        const double vn = nrm.dot(vrel);
+        force -= (cn * vn) * nrm;
+        vi += cn * vn * vn * dt;
+      }
+      p.f[q] += force;
+      fx -= force[0];
+      fy -= force[1];
+      fz -= force[2];
+      wk += force.dot(V) * dt;
     }
-    if constexpr (Viscous) {
-      const double cn = viscous_coefficient(beta, p.mass[q], kn);
-      const double vn = nrm.dot(vrel);
-      force -= (cn * vn) * nrm;
-      vi += cn * vn * vn * dt;
-    }
-    p.f[q] += force;
-    fx -= force[0];
-    fy -= force[1];
-    fz -= force[2];
-    wk += force.dot(V) * dt;
+    part[omp_get_thread_num()] = {fx, fy, fz, wk, fr, vi, 0, 0};
+  }
+  double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
+  for (int t = 0; t < nt; ++t) {
+    const auto& a = part[t];
+    fx += a[0];
+    fy += a[1];
+    fz += a[2];
+    wk += a[3];
+    fr += a[4];
+    vi += a[5];
   }
   plane_force = Vec3(fx, fy, fz);
   work += wk;
@@ -514,9 +546,9 @@ void Simulation::compute_planes() {
   const double dt = dt_run_, tphi = tan_phi();
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     auto call = [&](auto fn) {
-      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], mat_, beta_, tphi, dt, threads_,
-         plane_force_[k], book_.work_by_planes, book_.friction_dissipated,
-         book_.viscous_dissipated);
+      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt,
+         threads_, partial_.data(), plane_force_[k], book_.work_by_planes,
+         book_.friction_dissipated, book_.viscous_dissipated);
     };
     if (fr && vis)
       call(plane_contacts<true, true>);
@@ -538,44 +570,54 @@ void Simulation::integrate() {
   const double dt = dt_run_;
   const double lambda = damping_;
   const Mat3 L = cell_ ? cell_->velocity_gradient() : Mat3::Zero();
-  double kin = 0, damp = 0, fixed_w = 0;
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1) \
-    reduction(+ : kin, damp, fixed_w)
-  for (std::ptrdiff_t p = 0; p < n; ++p) {
-    Vec3& x = p_.x[p];
-    Vec3& v = p_.v[p];
-    Vec3& w = p_.omega[p];
-    const double m = p_.mass[p], I = p_.inertia[p];
-    if (p_.fixed[p]) {
-      fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
-      kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
-      x += v * dt;
-      continue;
-    }
-    Vec3 f = p_.f[p], t = p_.t[p];
-    const double im = p_.inv_mass[p], iI = p_.inv_inertia[p];
-    if constexpr (Cundall) {
-      // F <- F - λ·|F|·sign(v) per component on the fluctuating velocity at mid-step
-      // (Yade NewtonIntegrator::cundallDamping2nd).
-      Vec3 vf = v;
-      if constexpr (Deform) vf -= L * x;
-      const Vec3 f0 = f, t0 = t;
-      for (int a = 0; a < 3; ++a) {
-        f[a] -= lambda * std::abs(f0[a]) * sign(vf[a] + 0.5 * dt * f0[a] * im);
-        t[a] -= lambda * std::abs(t0[a]) * sign(w[a] + 0.5 * dt * t0[a] * iI);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+    double kin = 0, damp = 0, fixed_w = 0;
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t p = 0; p < n; ++p) {
+      Vec3& x = p_.x[p];
+      Vec3& v = p_.v[p];
+      Vec3& w = p_.omega[p];
+      const double m = p_.mass[p], I = p_.inertia[p];
+      if (p_.fixed[p]) {
+        fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
+        kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
+        x += v * dt;
+        continue;
       }
-      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
-      damp -= ((f - f0).dot(0.5 * (v + vn)) + (t - t0).dot(0.5 * (w + wn))) * dt;
-      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
-      v = vn;
-      w = wn;
-    } else {
-      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
-      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
-      v = vn;
-      w = wn;
+      Vec3 f = p_.f[p], t = p_.t[p];
+      const double im = p_.inv_mass[p], iI = p_.inv_inertia[p];
+      if constexpr (Cundall) {
+        // F <- F - λ·|F|·sign(v) per component on the fluctuating velocity at mid-step
+        // (Yade NewtonIntegrator::cundallDamping2nd).
+        Vec3 vf = v;
+        if constexpr (Deform) vf -= L * x;
+        const Vec3 f0 = f, t0 = t;
+        for (int a = 0; a < 3; ++a) {
+          f[a] -= lambda * std::abs(f0[a]) * sign(vf[a] + 0.5 * dt * f0[a] * im);
+          t[a] -= lambda * std::abs(t0[a]) * sign(w[a] + 0.5 * dt * t0[a] * iI);
+        }
+        const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+        damp -= ((f - f0).dot(0.5 * (v + vn)) + (t - t0).dot(0.5 * (w + wn))) * dt;
+        kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+        v = vn;
+        w = wn;
+      } else {
+        const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+        kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+        v = vn;
+        w = wn;
+      }
+      x += v * dt;
     }
-    x += v * dt;
+    partial_[std::size_t(omp_get_thread_num())] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
+  }
+  double kin = 0, damp = 0, fixed_w = 0;
+  for (int t = 0; t < nt; ++t) {
+    const auto& a = partial_[std::size_t(t)];
+    kin += a[0];
+    damp += a[1];
+    fixed_w += a[2];
   }
   book_.kinetic = kin;
   book_.damping_dissipated += damp;
@@ -600,10 +642,12 @@ void Simulation::prepare_first_step() {
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     plane_shear_[k].resize(n, Vec3::Zero());
     plane_fn_[k].resize(n, 0.0);
+    plane_fv_[k].resize(n, 0.0);
   }
   if (cell_)
     for (double r : p_.radius) cell_->check_sphere_fits(r);
   scratch_.resize(std::size_t(threads_));
+  partial_.assign(std::size_t(threads_), std::array<double, 8>{});
   for (std::size_t t = 1; t < scratch_.size(); ++t) {
     scratch_[t].f.resize(n);
     scratch_[t].t.resize(n);

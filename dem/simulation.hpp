@@ -2,6 +2,7 @@
 // The DEM engine (MODEL.md §1.1-1.7): spheres, one material, cohesive bonds created once,
 // frictional contacts found by a Verlet list, rigid planes, optional periodic (deforming) cell,
 // leapfrog integration with Cundall local damping, energy book, deterministic OpenMP.
+#include <array>
 #include <cstddef>
 #include <optional>
 #include <utility>
@@ -137,7 +138,7 @@ class Simulation {
   std::vector<Plane> planes_;
   std::vector<Vec3> plane_force_;
   std::vector<std::vector<Vec3>> plane_shear_;  // per plane, per sphere shear history
-  std::vector<std::vector<double>> plane_fn_;
+  std::vector<std::vector<double>> plane_fn_, plane_fv_;
 
   std::vector<Bond> bonds_;
   std::vector<Contact> contacts_;
@@ -164,6 +165,7 @@ class Simulation {
     std::vector<BrokenBond> events;
   };
   std::vector<ThreadScratch> scratch_;
+  std::vector<std::array<double, 8>> partial_;  // per-thread sums of the particle loops
   EnergyBook book_;
   bool book_started_ = false;
 };

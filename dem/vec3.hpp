@@ -2,6 +2,7 @@
 // Small fixed-size linear algebra used throughout the DEM layer (Eigen fixed-size types inline
 // completely at -O3; no heap, no alignment requirement for 3-vectors).
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products
 
 namespace pulvis::dem {
 

@@ -1,0 +1,145 @@
+// DEM engine throughput (issue 3): particle-steps per second for two scenes.
+//   fcc:         periodic FCC lattice of 32,000 spheres (R = 50 µm), nearest-neighbour distance
+//                0.99 diameters (12 overlapping contacts each), frictional contacts only.
+//   agglomerate: ~4,000 bonded spheres of radius 50 µm (100 µm diameter) in a ball, hitting a
+//                rigid plane at 10 m/s (bonds with moments, friction, breakage).
+// Prints one line with particle_steps_per_s=<number>; never asserts.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <random>
+#include <string>
+
+#include "dem/packing.hpp"
+#include "dem/simulation.hpp"
+
+using namespace pulvis::dem;
+
+namespace {
+
+constexpr double kR = 50e-6;
+constexpr double kRho = 1300;
+
+Material bench_material() {
+  Material m;
+  m.young_Pa = 1e9;
+  m.stiffness_ratio = 0.3;
+  m.density_kg_m3 = kRho;
+  m.friction_deg = 30;
+  m.normal_cohesion_Pa = 5e6;
+  m.shear_cohesion_Pa = 10e6;
+  m.interaction_ratio = 1.05;
+  return m;
+}
+
+/// FCC lattice of n×n×n cubic cells with nearest-neighbour distance d, jittered by ±jitter.
+Particles fcc(int n, double d, double jitter, std::uint64_t seed, double crop_radius) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double a = d * std::sqrt(2.0);
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  const Vec3 centre = Vec3::Constant(0.5 * n * a);
+  Particles p;
+  p.reserve(std::size_t(4) * n * n * n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis) {
+          Vec3 x = a * (Vec3(i, j, k) + b + Vec3::Constant(0.25));
+          x += jitter * Vec3(u(rng), u(rng), u(rng));
+          if (crop_radius > 0 && (x - centre).norm() > crop_radius) continue;
+          p.add_sphere(x, kR, kRho);
+        }
+  return p;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"pulvis DEM engine benchmark"};
+  std::string scene = "fcc";
+  int threads = 1;
+  std::size_t steps = 0;
+  double damping = 0, restitution = 1;
+  std::string packing_csv;
+  app.add_option("--scene", scene, "fcc | agglomerate")
+      ->check(CLI::IsMember({"fcc", "agglomerate"}));
+  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--steps", steps, "time steps (default: fcc 200, agglomerate 2000)");
+  app.add_option("--damping", damping, "Cundall local damping (fcc)");
+  app.add_option("--restitution", restitution, "restitution coefficient e (fcc)");
+  app.add_option("--packing", packing_csv,
+                 "agglomerate from this packing CSV (x_m,y_m,z_m,radius_m, cropped to 4000 "
+                 "spheres) instead of a jittered lattice");
+  CLI11_PARSE(app, argc, argv);
+
+  Material mat = bench_material();
+  std::optional<Simulation> sim;
+  if (scene == "fcc") {
+    if (steps == 0) steps = 200;
+    mat.restitution = restitution;
+    mat.normal_cohesion_Pa = mat.shear_cohesion_Pa = 0;
+    const int n = 20;  // 4·20³ = 32,000 spheres
+    const double d = 0.99 * 2 * kR;
+    Particles p = fcc(n, d, 0.0, 1, 0);
+    std::mt19937_64 rng(2);
+    std::normal_distribution<double> g(0, 1);
+    for (auto& v : p.v) v = 0.01 * Vec3(g(rng), g(rng), g(rng));  // exercise shear springs
+    const double L = n * d * std::sqrt(2.0);
+    BondOptions opt;
+    opt.moments = false;
+    sim.emplace(std::move(p), mat, opt, PeriodicCell::box(L, L, L));
+    sim->set_damping(damping);
+  } else {
+    if (steps == 0) steps = 2000;
+    Particles p;
+    if (!packing_csv.empty()) {
+      const Packing pk = read_packing_csv(packing_csv);
+      double rmean = 0;
+      for (double r : pk.radius_m) rmean += r / double(pk.size());
+      // Diameter holding ~4000 spheres at the packing's solid fraction.
+      const double phi = solid_fraction(pk);
+      const double D = 2 * rmean * std::cbrt(4000.0 / phi);
+      const Packing ball = crop_sphere(pk, D, 1);
+      for (std::size_t q = 0; q < ball.size(); ++q)
+        p.add_sphere(Vec3(ball.center_m[q][0], ball.center_m[q][1], ball.center_m[q][2]),
+                     ball.radius_m[q], kRho);
+    } else {
+      // Touching FCC lattice, jittered by 0.1 % of R, cropped to a ball of ~4000 spheres.
+      const double d = 2 * kR;
+      const double crop = 0.5 * d * std::cbrt(4000.0 / 0.7405);
+      p = fcc(16, d, 1e-3 * kR, 3, crop);
+    }
+    Vec3 lo = p.x[0];
+    for (const auto& x : p.x) lo = lo.cwiseMin(x);
+    for (auto& v : p.v) v = Vec3(0, 0, -10.0);  // 10 m/s towards the target
+    const std::size_t n = p.size();
+    sim.emplace(std::move(p), mat);
+    sim->create_bonds();
+    Plane target;
+    target.point_m = Vec3(0, 0, lo.z() - 1.5 * kR);
+    target.normal = Vec3::UnitZ();
+    target.young_Pa = mat.young_Pa;
+    sim->add_plane(target);
+    std::printf("agglomerate: %zu spheres, %zu bonds\n", n, sim->bond_count());
+  }
+  sim->set_threads(threads);
+  sim->step();  // neighbour list and first forces outside the timing
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
+  sim->run(steps);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // CPU time of all threads: on a shared, loaded machine the per-core rate is the robust figure.
+  const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  const double ps = double(sim->particles().size()) * double(steps) / secs;
+  const double ps_cpu = double(sim->particles().size()) * double(steps) / cpu;
+  std::printf(
+      "scene=%s threads=%d spheres=%zu steps=%zu seconds=%.3f particle_steps_per_s=%.4g "
+      "cpu_seconds=%.3f particle_steps_per_cpu_s=%.4g rebuilds=%zu broken_bonds=%zu "
+      "energy_balance_error=%.2e\n",
+      scene.c_str(), threads, sim->particles().size(), steps, secs, ps, cpu, ps_cpu,
+      sim->neighbor_rebuilds(), sim->broken_bond_events().size(), sim->energy().balance_error());
+  return 0;
+}
