@@ -169,6 +169,10 @@ JkFit fit_jk(const std::vector<double>& E, const std::vector<double>& t10) {
     t_max = std::max(t_max, t10[k]);
   }
   if (!(t_max > 0)) throw std::invalid_argument("fit_jk: every t10 is 0");
+  // Two parameters need at least two distinct energies (one energy fixes only A (1 - e^-bE)).
+  if (std::all_of(E.begin(), E.end(), [&](double e) { return same(e, E.front()); }))
+    throw std::invalid_argument(
+        "fit_jk: the broken impacts are all at one energy; A and b need two");
   // Start: A a little above the largest t10, b from the median of -ln(1 - t10/A)/E.
   const double A0 = std::min(1.0, 1.2 * t_max);
   std::vector<double> bs;

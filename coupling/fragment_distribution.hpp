@@ -68,7 +68,8 @@ struct JkFit {
 };
 /// Nonlinear least squares (GSL gsl_multifit_nlinear, trust region LM) of t10(E) to the points;
 /// SEs from the covariance (J^T J)^-1 times the residual variance SSR/(N - 2). Throws
-/// std::invalid_argument for fewer than 2 points or no positive t10, RuntimeError if GSL fails.
+/// std::invalid_argument for fewer than 2 points, a single energy or no positive t10, RuntimeError
+/// if GSL fails.
 JkFit fit_jk(const std::vector<double>& E_kWh_per_t, const std::vector<double>& t10);
 /// The same over the broken impacts (E_cs = W_m / 3600, t10 as reported).
 JkFit fit_jk(const std::vector<ImpactOutcome>& outcomes);

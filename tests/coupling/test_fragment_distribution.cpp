@@ -104,6 +104,8 @@ TEST_CASE("The JK fit recovers A and b from t10(E) with small noise") {
   CHECK(fit.rmse == Approx(0.004).epsilon(0.3));
   CHECK(fit.A_se > 0);
   CHECK(fit.b_se > 0);
+  CHECK_THROWS_AS(fit_jk(std::vector<double>{0.3, 0.3, 0.3}, std::vector<double>{0.1, 0.12, 0.11}),
+                  std::invalid_argument);
 }
 
 TEST_CASE("The t10 - t_n family interpolates between measured curves from the t10 = 0 anchor") {

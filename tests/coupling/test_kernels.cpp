@@ -270,6 +270,16 @@ TEST_CASE("kernels.h5 round trip; truncated file, missing attribute and another 
     CHECK(m.find("x_w_min") != std::string::npos);
   }
   CHECK_THROWS_AS(read_kernels(dir / "missing.h5"), pulvis::InputError);
+
+  // Kernels without a grid (b comes from the t_n curves) fit any mill grid.
+  const fs::path gridless = dir / "gridless";
+  write_kernels(gridless, build_kernels(synthetic_outcomes(78)));
+  const auto g = read_kernels(gridless / "kernels.h5");
+  CHECK_FALSE(g.grid);
+  REQUIRE_NOTHROW(check_grid_compatible(g, other));
+  const auto pk_other = kernels_to_pbm(g, other, hand_stressing());
+  REQUIRE_NOTHROW(pulvis::pbm::check_breakage_matrix(pk_other.b, 1e-12));
+  CHECK(pk_other.S_per_s(0) > pk_other.S_per_s(5));  // coarser breaks more readily
   fs::remove_all(dir);
 }
 
