@@ -527,17 +527,29 @@ void BedSimulation::prepare(const std::function<void(double)>& progress) {
     Mat3 L = Mat3::Zero();
     double eyy = 0;
     int within = 0;
+    std::size_t seen_breaks = s.broken_bond_events().size();
     confined_ = false;
-    while (std::abs(eyy) < spec_.confine_max_strain) {
+    // Budget: the time the capped rate needs to reach confine_max_strain.
+    const long max_steps = static_cast<long>(spec_.confine_max_strain / (max_rate * dt)) + 1;
+    long conf_steps = 0;
+    while (std::abs(eyy) < spec_.confine_max_strain && conf_steps < max_steps) {
       servo_update(-p, max_rate, L);
       within = std::abs(last_stress_(1, 1) + p) < spec_.confine_tolerance * p ? within + 1 : 0;
-      // Five evaluations in a row within tolerance: the bed holds the stress, not a transient.
-      if (within >= 5) {
+      // Fifty evaluations in a row within tolerance and without a broken bond: the bed holds
+      // the stress and the breakage of the compaction transient is over, so the loading stage
+      // measures the breakage caused by shear, not the tail of the compaction.
+      const std::size_t nb = s.broken_bond_events().size();
+      if (nb != seen_breaks) {
+        seen_breaks = nb;
+        within = 0;
+      }
+      if (within >= 50) {
         confined_ = true;
         break;
       }
       s.run(static_cast<std::size_t>(spec_.servo_every));
       steps += spec_.servo_every;
+      conf_steps += spec_.servo_every;
       eyy += L(1, 1) * spec_.servo_every * dt;
       if (progress && steps % 200 < spec_.servo_every) progress(std::abs(eyy));
     }
