@@ -299,3 +299,29 @@ TEST_CASE("unstable time steps and oversized spheres are refused", "[dem][refusa
   bad.restitution = 0;
   CHECK_THROWS_WITH(Simulation(p, bad), Catch::Matchers::Contains("restitution"));
 }
+
+TEST_CASE("Love-Weber stress of a compressed periodic FCC lattice", "[dem][periodic]") {
+  // FCC with nearest-neighbour distance d = 0.99·2R: each sphere has 12 contacts with force
+  // F = K_n·(2R - d). Per sphere Σ_6 pairs n_x² = 2 and V/N = a³/4 with a = √2·d, so
+  // σ_xx = -(N/V)·2·F·d = -2√2·F/d² (tension positive), off-diagonal terms vanish.
+  const int n = 3;
+  const double d = 0.99 * 2 * kR, a = std::sqrt(2.0) * d;
+  Particles p;
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis)
+          p.add_sphere(a * (Vec3(i, j, k) + b + Vec3::Constant(0.25)), kR, kRho);
+  Simulation sim(std::move(p), base_material(), {}, PeriodicCell::box(n * a, n * a, n * a));
+  sim.step();
+  REQUIRE(sim.contact_count() == 6 * sim.particles().size());
+  const double F = 1e9 * kR * (2 * kR - d);
+  const Mat3 s = sim.stress_Pa();
+  // Positions moved by at most one step of a balanced lattice (forces cancel): round-off only.
+  for (int r = 0; r < 3; ++r) {
+    CHECK(s(r, r) == Approx(-2 * std::sqrt(2.0) * F / (d * d)).epsilon(1e-9));
+    for (int c = 0; c < 3; ++c)
+      if (c != r) CHECK(std::abs(s(r, c)) < 1e-9 * std::abs(s(r, r)));
+  }
+}
