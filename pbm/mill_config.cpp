@@ -65,6 +65,9 @@ void read_feed(const TomlTable& root, MillConfig& cfg) {
                       show(cfg.grid.upper_m_of(std::size_t(k - 1)) / kUm) + " um upper size)";
   } else if (f.has("psd")) {
     std::string path = f.resolve_path(f.get_string("psd"));
+    if (!std::ifstream(path, std::ios::binary))
+      throw InputError(path, "cannot read the file (missing or not readable; from " +
+                                 f.key_path("psd") + " in " + root.file() + ")");
     MeasuredPsd m = read_measured_psd(path);  // InputError naming the CSV and line
     try {
       cfg.feed = feed_from_psd(cfg.grid, m.psd, &cfg.feed_lumped_above_top);

@@ -139,6 +139,8 @@ bad negative_sieve negative.csv "line 2, column size_um" "expected a positive" -
   "$tmp/good.toml" --compare "$tmp/negative.csv"
 
 bad unreadable_config no_such_config.toml "no_such_config.toml" "cannot read" -- "$tmp/no_such_config.toml"
+base | sed 's|^mono_class = 1|psd = "missing_feed.csv"|' >"$tmp/feed_missing.toml"
+bad unreadable_feed missing_feed.csv "feed.psd" "cannot read" -- "$tmp/feed_missing.toml"
 bad unreadable_compare no_such.csv "no_such.csv" "cannot read" -- "$tmp/good.toml" --compare "$tmp/no_such.csv"
 printf '[grid\ntop_size_um = 1000\n' >"$tmp/malformed.toml"
 bad malformed malformed.toml "line 1" "malformed TOML" -- "$tmp/malformed.toml"
