@@ -273,10 +273,16 @@ std::string comparison_report(const PsdComparison& c, const std::string& measure
     << c.measured_passing_75_pct << ", diff " << c.diff_passing_75_pct << '\n';
   s << "  % passing 300 um     model " << c.model_passing_300_pct << ", measured "
     << c.measured_passing_300_pct << ", diff " << c.diff_passing_300_pct << '\n';
+  // A measured d50/d80 outside the sieve range comes from the tail rules of passing_at: say so.
+  auto outside = [&](const std::optional<double>& x) {
+    return x && (*x < c.sieve_m.front() * (1 - 1e-12) || *x > c.sieve_m.back() * (1 + 1e-12))
+               ? " (extrapolated beyond the sieves)"
+               : "";
+  };
   s << "  d50 (um)             model" << um_or_na(c.model_d50_m, 9) << ", measured"
-    << um_or_na(c.measured_d50_m, 9) << '\n';
+    << um_or_na(c.measured_d50_m, 9) << outside(c.measured_d50_m) << '\n';
   s << "  d80 (um)             model" << um_or_na(c.model_d80_m, 9) << ", measured"
-    << um_or_na(c.measured_d80_m, 9) << '\n';
+    << um_or_na(c.measured_d80_m, 9) << outside(c.measured_d80_m) << '\n';
   auto rr = [&](const std::optional<RosinRammlerFit>& f) {
     std::ostringstream t;
     t << std::fixed << std::setprecision(2);
