@@ -76,7 +76,8 @@ std::vector<Eigen::VectorXd> batch_grind(const Eigen::VectorXd& S, const Eigen::
       [&A](double, const Eigen::Ref<const Eigen::VectorXd>&, Eigen::Ref<Eigen::MatrixXd> jac) {
         jac = A;  // MODEL.md §3.2: constant analytic Jacobian
       },
-      opts, "the batch grinding ODE (" + std::to_string(S.size()) + " classes)");
+      opts, "the batch grinding ODE (" + std::to_string(S.size()) + " classes)",
+      Cvode::LinearSolver::lower_triangular);
   for (double t : times_s) out.push_back(cv.advance_to(t));
   return out;
 }

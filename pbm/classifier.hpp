@@ -23,7 +23,7 @@ struct Classifier {
   double x_cut_m;
   double sharpness;
   double bypass = 0;
-  std::vector<double> table_size_m, table_returned;
+  std::vector<double> table_size_m = {}, table_returned = {};
   double whiten_beta = 0;
 };
 

@@ -73,6 +73,47 @@ struct Cvode::Impl {
 };
 
 namespace {
+
+// Forward-substitution linear solver for a lower-triangular SUNDenseMatrix (I - gamma J with a
+// lower-triangular J). CVODE's direct interface forms the matrix; setup only checks the pivots.
+SUNLinearSolver_Type lower_type(SUNLinearSolver) {
+  return SUNLINEARSOLVER_DIRECT;
+}
+int lower_setup(SUNLinearSolver, SUNMatrix m) {
+  const sunindextype n = SUNDenseMatrix_Columns(m);
+  const sunrealtype* a = SUNDenseMatrix_Data(m);
+  for (sunindextype j = 0; j < n; ++j)
+    if (a[j + j * n] == 0.0) return 1;  // > 0: recoverable, CVODE retries with a smaller step
+  return 0;
+}
+int lower_solve(SUNLinearSolver, SUNMatrix m, N_Vector x, N_Vector rhs, sunrealtype) {
+  const sunindextype n = SUNDenseMatrix_Columns(m);
+  const sunrealtype* a = SUNDenseMatrix_Data(m);
+  sunrealtype* xv = N_VGetArrayPointer_Serial(x);
+  const sunrealtype* bv = N_VGetArrayPointer_Serial(rhs);
+  for (sunindextype i = 0; i < n; ++i) xv[i] = bv[i];
+  for (sunindextype j = 0; j < n; ++j) {  // column-oriented: contiguous in column-major storage
+    const sunrealtype* col = a + j * n;
+    const sunrealtype xj = xv[j] / col[j];
+    xv[j] = xj;
+    for (sunindextype i = j + 1; i < n; ++i) xv[i] -= col[i] * xj;
+  }
+  return 0;
+}
+int lower_free(SUNLinearSolver s) {
+  SUNLinSolFreeEmpty(s);
+  return 0;
+}
+SUNLinearSolver make_lower_solver(SUNContext ctx) {
+  SUNLinearSolver s = SUNLinSolNewEmpty(ctx);
+  if (!s) return nullptr;
+  s->ops->gettype = lower_type;
+  s->ops->setup = lower_setup;
+  s->ops->solve = lower_solve;
+  s->ops->free = lower_free;
+  return s;
+}
+
 std::string flag_name(int flag) {
   char* name = CVodeGetReturnFlagName(flag);  // malloc'd by CVODE
   std::string s = name ? name : "unknown";
@@ -96,7 +137,7 @@ void Cvode::check(int flag, const char* function) const {
 }
 
 Cvode::Cvode(const Eigen::VectorXd& y0, double t0, Rhs rhs, Jacobian jac, const SolverOptions& opts,
-             std::string what)
+             std::string what, LinearSolver linear_solver)
     : impl_(std::make_unique<Impl>()), n_(static_cast<std::size_t>(y0.size())), t_(t0) {
   impl_->rhs = std::move(rhs);
   impl_->jac = std::move(jac);
@@ -118,8 +159,13 @@ Cvode::Cvode(const Eigen::VectorXd& y0, double t0, Rhs rhs, Jacobian jac, const 
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer_Serial(impl_->y), y0.size()) = y0;
   impl_->mat = SUNDenseMatrix(n, n, impl_->ctx);
   need(impl_->mat, "SUNDenseMatrix");
-  impl_->ls = SUNLinSol_Dense(impl_->y, impl_->mat, impl_->ctx);
-  need(impl_->ls, "SUNLinSol_Dense");
+  if (linear_solver == LinearSolver::lower_triangular) {
+    impl_->ls = make_lower_solver(impl_->ctx);
+    need(impl_->ls, "SUNLinSolNewEmpty");
+  } else {
+    impl_->ls = SUNLinSol_Dense(impl_->y, impl_->mat, impl_->ctx);
+    need(impl_->ls, "SUNLinSol_Dense");
+  }
   impl_->mem = CVodeCreate(CV_BDF, impl_->ctx);
   need(impl_->mem, "CVodeCreate");
   check(CVodeSetErrHandlerFn(impl_->mem, &Impl::err_cb, impl_.get()), "CVodeSetErrHandlerFn");

@@ -17,6 +17,11 @@ struct CvodeStats {
 
 class Cvode {
  public:
+  /// dense: SUNDIALS dense LU (any Jacobian). lower_triangular: the Jacobian is lower triangular
+  /// (batch grinding, MODEL.md §3.2), so I - gamma J is solved by forward substitution in O(n^2)
+  /// with no factorization; a zero pivot makes the solve fail recoverably.
+  enum class LinearSolver { dense, lower_triangular };
+
   /// ydot = f(t, y)
   using Rhs = std::function<void(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                                  Eigen::Ref<Eigen::VectorXd> ydot)>;
@@ -28,7 +33,7 @@ class Cvode {
   /// max_steps from opts (opts.method is ignored). Exceptions thrown by rhs/jac are caught at the
   /// C boundary and rethrown from advance_to.
   Cvode(const Eigen::VectorXd& y0, double t0, Rhs rhs, Jacobian jac, const SolverOptions& opts,
-        std::string what);
+        std::string what, LinearSolver linear_solver = LinearSolver::dense);
   ~Cvode();
   Cvode(const Cvode&) = delete;
   Cvode& operator=(const Cvode&) = delete;

@@ -1,0 +1,166 @@
+// pbm_bench: speed and accuracy of the batch grinding solvers (CVODE BDF vs the exact solution,
+// MODEL.md §3.5) over grid size and tolerance, and the wall time of whole mill_pbm runs.
+// Prints tables; asserts nothing.
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/cli_main.hpp"
+#include "pbm/batch_exact.hpp"
+#include "pbm/batch_mill.hpp"
+#include "pbm/breakage.hpp"
+#include "pbm/selection.hpp"
+
+namespace fs = std::filesystem;
+using namespace pulvis::pbm;
+
+namespace {
+
+double median_ms(int repeats, const std::function<void()>& run) {
+  std::vector<double> ms;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run();
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
+fs::path self_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::current_path() : exe.parent_path();
+}
+
+// The source dir recorded in the build tree's CMakeCache.txt (the bench sits in BUILD/bench).
+fs::path source_dir_from_cache() {
+  std::ifstream in(self_dir().parent_path() / "CMakeCache.txt");
+  const std::string key = "pulvis_SOURCE_DIR:STATIC=";
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind(key, 0) == 0) return line.substr(key.size());
+  return {};
+}
+
+// Runs PROGRAM CONFIG --out DIR without a shell; returns the exit status (-1 if not started).
+int run_program(const fs::path& program, const fs::path& config, const fs::path& out) {
+  const pid_t pid = fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    if (devnull >= 0) {
+      dup2(devnull, 1);
+      dup2(devnull, 2);
+    }
+    execl(program.c_str(), program.c_str(), config.c_str(), "--out", out.c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  if (waitpid(pid, &status, 0) < 0) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void solver_table(int repeats) {
+  std::printf(
+      "Batch grinding, Austin functions (a = 0.01 1/s at 1 mm, alpha = 1, mu = 3 mm,\n"
+      "Lambda = 2; phi = 0.5, gamma = 1, beta = 5), 6 mm to 5.9 um split into n classes,\n"
+      "feed in the top class, outputs at t = 60, 300, 900, 3600 s.\n"
+      "BDF: CVODE, analytic Jacobian, atol = 1e-3 rtol. Wall time: median of %d runs.\n\n",
+      repeats);
+  std::printf("%8s %8s %12s %14s %14s %10s %12s\n", "classes", "rtol", "BDF [ms]", "max|err| [-]",
+              "mass err [-]", "exact", "exact [ms]");
+  const std::vector<double> times{60, 300, 900, 3600};
+  for (std::size_t n : {20, 40, 80, 160}) {
+    const double ratio = std::pow(1024.0, 1.0 / static_cast<double>(n - 1));
+    const SizeGrid g = SizeGrid::geometric(6e-3, ratio, n);
+    const Eigen::VectorXd S = selection_rates(g, {0.01, 1.0, 3e-3, 2.0});
+    const Eigen::MatrixXd b = breakage_matrix(g, {0.5, 1.0, 5.0});
+    Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
+    w0[0] = 1;
+    SolverOptions ex;
+    ex.method = SolverOptions::Method::exact;
+    std::vector<Eigen::VectorXd> we;
+    const double exact_ms = median_ms(repeats, [&] { we = batch_grind(S, b, w0, times, ex); });
+    const char* kind = ExactBatch(S, b).uses_reid() ? "Reid" : "expm";
+    for (double rtol : {1e-6, 1e-10}) {
+      SolverOptions o;
+      o.rtol = rtol;
+      o.atol = 1e-3 * rtol;
+      std::vector<Eigen::VectorXd> wb;
+      const double ms = median_ms(repeats, [&] { wb = batch_grind(S, b, w0, times, o); });
+      double err = 0, mass = 0;
+      for (std::size_t k = 0; k < times.size(); ++k) {
+        err = std::max(err, (wb[k] - we[k]).cwiseAbs().maxCoeff());
+        mass = std::max(mass, std::abs(wb[k].sum() - 1));
+      }
+      std::printf("%8zu %8.0e %12.3f %14.3e %14.3e %10s %12.3f\n", n, rtol, ms, err, mass, kind,
+                  exact_ms);
+    }
+  }
+}
+
+void mill_pbm_table(const fs::path& program, const fs::path& config, int repeats) {
+  std::printf("\nWhole mill_pbm runs: %s %s (median of %d, wall time)\n", program.c_str(),
+              config.c_str(), repeats);
+  if (program.empty() || !fs::exists(program)) {
+    std::printf(
+        "  skipped: mill_pbm not found at '%s' (build target mill_pbm or pass "
+        "--mill-pbm)\n",
+        program.c_str());
+    return;
+  }
+  if (config.empty() || !fs::exists(config)) {
+    std::printf("  skipped: config not found at '%s' (pass --config)\n", config.c_str());
+    return;
+  }
+  const fs::path out = fs::temp_directory_path() / ("pbm_bench_" + std::to_string(getpid()));
+  int status = 0;
+  const double ms = median_ms(repeats, [&] {
+    const int s = run_program(program, config, out);
+    if (s != 0) status = s;
+  });
+  std::error_code ec;
+  fs::remove_all(out, ec);
+  if (status != 0)
+    std::printf("  mill_pbm exited with status %d: timing not meaningful\n", status);
+  else
+    std::printf("  %.1f ms per run\n", ms);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return pulvis::run_main("pbm_bench", [&]() -> int {
+    CLI::App app{"pbm_bench: PBM solver speed/accuracy and mill_pbm wall time"};
+    const fs::path src = source_dir_from_cache();
+    std::string program = (self_dir().parent_path() / "apps" / "mill_pbm").string();
+    std::string config = src.empty() ? "" : (src / "data/mills/vertical_spindle.toml").string();
+    int repeats = 5;
+    app.add_option("--mill-pbm", program, "mill_pbm executable")->capture_default_str();
+    app.add_option("--config", config, "mill config for the mill_pbm runs")->capture_default_str();
+    app.add_option("--repeats", repeats, "runs per timing (median)")->capture_default_str();
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      return app.exit(e);
+    }
+    repeats = std::max(1, repeats);
+    solver_table(repeats);
+    mill_pbm_table(program, config, repeats);
+    return 0;
+  });
+}
