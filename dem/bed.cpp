@@ -305,6 +305,36 @@ BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_
       if (cp.size() < 2)
         throw InputError(src, "feed.sizes_mm", num(D * 1e3),
                          "a size holding at least 2 spheres of the packing");
+      // Keep the largest bonded component (d <= γ_int·(R_i + R_j), MODEL §1.4): surface spheres
+      // of a crop that touch nothing would otherwise count as fragments from the start.
+      {
+        const double g = spec_.material.interaction_ratio * (1 + 1e-12);
+        UnionFind uf(cp.size());
+        for (std::size_t i = 0; i < cp.size(); ++i)
+          for (std::size_t j = i + 1; j < cp.size(); ++j) {
+            double d2 = 0;
+            for (int a = 0; a < 3; ++a)
+              d2 +=
+                  (cp.center_m[i][a] - cp.center_m[j][a]) * (cp.center_m[i][a] - cp.center_m[j][a]);
+            const double lim = g * (cp.radius_m[i] + cp.radius_m[j]);
+            if (d2 <= lim * lim) uf.unite(static_cast<int>(i), static_cast<int>(j));
+          }
+        std::vector<int> size(cp.size(), 0);
+        int best = 0;
+        for (std::size_t i = 0; i < cp.size(); ++i)
+          if (++size[uf.find(static_cast<int>(i))] > size[best])
+            best = uf.find(static_cast<int>(i));
+        Packing kept;
+        for (std::size_t i = 0; i < cp.size(); ++i)
+          if (uf.find(static_cast<int>(i)) == best) {
+            kept.center_m.push_back(cp.center_m[i]);
+            kept.radius_m.push_back(cp.radius_m[i]);
+          }
+        cp = std::move(kept);
+      }
+      if (cp.size() < 2)
+        throw InputError(src, "feed.sizes_mm", num(D * 1e3),
+                         "a size holding at least 2 bonded spheres of the packing");
       Crop k;
       k.size_class = static_cast<int>(c);
       Vec3 centroid = Vec3::Zero();
@@ -529,13 +559,13 @@ void BedSimulation::prepare(const std::function<void(double)>& progress) {
     int within = 0;
     std::size_t seen_breaks = s.broken_bond_events().size();
     confined_ = false;
-    // Budget: the time the capped rate needs to reach confine_max_strain.
-    const long max_steps = static_cast<long>(spec_.confine_max_strain / (max_rate * dt)) + 1;
+    // Budget: four times what the capped rate needs to reach confine_max_strain.
+    const long max_steps = 4 * static_cast<long>(spec_.confine_max_strain / (max_rate * dt)) + 1;
     long conf_steps = 0;
     while (std::abs(eyy) < spec_.confine_max_strain && conf_steps < max_steps) {
       servo_update(-p, max_rate, L);
       within = std::abs(last_stress_(1, 1) + p) < spec_.confine_tolerance * p ? within + 1 : 0;
-      // Fifty evaluations in a row within tolerance and without a broken bond: the bed holds
+      // Five evaluations in a row within tolerance and without a broken bond: the bed holds
       // the stress and the breakage of the compaction transient is over, so the loading stage
       // measures the breakage caused by shear, not the tail of the compaction.
       const std::size_t nb = s.broken_bond_events().size();
@@ -543,7 +573,7 @@ void BedSimulation::prepare(const std::function<void(double)>& progress) {
         seen_breaks = nb;
         within = 0;
       }
-      if (within >= 50) {
+      if (within >= 5) {
         confined_ = true;
         break;
       }

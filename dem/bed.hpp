@@ -62,7 +62,7 @@ struct BedSpec {
   double servo_gain = 0.3;          ///< fraction of the stress error corrected per servo update
   double servo_max_rate_1_s = 0;    ///< |L_yy| cap; 0: equal to strain_rate_1_s
   double confine_tolerance = 0.05;  ///< relative stress error that ends the confining stage
-  double confine_max_strain = 0.5;  ///< confining stage gives up after this |ε_yy|
+  double confine_max_strain = 1.0;  ///< confining stage gives up after this |ε_yy|
   /// Preparation: isotropic compression from the dilute placement to solid_fraction at this rate
   /// (0: strain_rate_1_s).
   double prep_strain_rate_1_s = 0;
