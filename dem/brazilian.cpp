@@ -302,6 +302,12 @@ class Evaluator {
     for (int k = 0; k < c_.specimens; ++k) {
       BrazilianSpec s = specimen(k, sigma_c);
       e.specimens.push_back(run_brazilian(s, false));
+      if (e.specimens.back().reached_limit)
+        throw InputError(c_.config_file.empty() ? "brazilian spec" : c_.config_file,
+                         "brazilian.max_closure_rel", full(s.max_closure_rel),
+                         "a larger closure limit: specimen " + std::to_string(k) +
+                             " did not fail before the platens closed by " +
+                             full(s.max_closure_rel) + "·D at sigma_c = " + full(sigma_c) + " Pa");
       const double st = e.specimens.back().tensile_strength_Pa;
       sum += st;
       sum2 += st * st;

@@ -1,0 +1,179 @@
+// Brazilian test (MODEL.md §1.10) on lattice discs written here: the elastic slope of a simple
+// cubic disc against the series stiffness of its loaded sphere columns, σ_t increasing with σ_c,
+// bit-identical reruns, and the Brent calibration reaching its target.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "common/error.hpp"
+#include "dem/brazilian.hpp"
+
+using namespace pulvis::dem;
+
+namespace {
+/// Disc of axis z from a lattice with nearest-neighbour distance 2R: simple cubic (fcc = false)
+/// or FCC; centres with x² + y² <= (D/2)² and |z| <= t/2.
+std::string lattice_disc_csv(const std::string& name, double diameter_m, double thickness_m,
+                             double radius_m, bool fcc) {
+  const auto path = std::filesystem::temp_directory_path() / ("pulvis_" + name + ".csv");
+  std::ofstream o(path);
+  o.precision(17);
+  o << "x_m,y_m,z_m,radius_m\n";
+  const double a = fcc ? 2 * std::sqrt(2.0) * radius_m : 2 * radius_m;
+  const int n = static_cast<int>(std::ceil(diameter_m / a)) + 1;
+  const double fcc_basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  const double sc_basis[1][3] = {{0, 0, 0}};
+  const int nb = fcc ? 4 : 1;
+  for (int i = -n; i <= n; ++i)
+    for (int j = -n; j <= n; ++j)
+      for (int k = -n; k <= n; ++k)
+        for (int q = 0; q < nb; ++q) {
+          const double* b = fcc ? fcc_basis[q] : sc_basis[q];
+          const double x = (i + b[0]) * a, y = (j + b[1]) * a, z = (k + b[2]) * a;
+          // 1e-9 relative slack: lattice sites exactly on the rim are kept despite rounding.
+          if (x * x + y * y <= 0.25 * diameter_m * diameter_m * (1 + 1e-9) &&
+              std::abs(z) <= 0.5 * thickness_m * (1 + 1e-9))
+            o << x << ',' << y << ',' << z << ',' << radius_m << '\n';
+        }
+  return path.string();
+}
+
+BrazilianSpec base_spec() {
+  BrazilianSpec s;
+  s.material.young_Pa = 1e9;
+  s.material.stiffness_ratio = 0.4;
+  s.material.density_kg_m3 = 1300;
+  s.material.friction_deg = 30;
+  s.material.normal_cohesion_Pa = 2e6;
+  s.material.shear_cohesion_Pa = 1e6;
+  s.material.interaction_ratio = 1.05;
+  s.sphere_radius_m = 100e-6;
+  s.platen_young_Pa = 1e9;
+  s.damping = 0.2;
+  return s;
+}
+
+BrazilianSpec fcc_disc_spec(const std::string& name) {
+  BrazilianSpec s = base_spec();
+  s.diameter_m = 16 * s.sphere_radius_m;  // 8 spheres across
+  s.thickness_m = 6 * s.sphere_radius_m;
+  s.disc_file = lattice_disc_csv(name, s.diameter_m, s.thickness_m, s.sphere_radius_m, true);
+  s.platen_speed_m_s = quasi_static_platen_speed_m_s(1e6, s.material);
+  // The lattice fails at about 0.5 % closure per MPa of σ_c: room for σ_c up to ~6 MPa.
+  s.max_closure_rel = 0.05;
+  return s;
+}
+}  // namespace
+
+TEST_CASE("brazilian: elastic simple-cubic disc, slope = series stiffness of the loaded columns",
+          "[brazilian]") {
+  // D = 20 R: the column x = 0 spans y = -10R..10R (11 spheres); the next columns (x = ±2R)
+  // reach only ±8R, so the platens (at ±11R) touch the three x = 0 columns (z = 0, ±2R) alone.
+  // Each is 10 bonds K_n = E·R and two platen contacts K_p = 2·E·E_p·R/(E + E_p) in series
+  // (MODEL §1.3): k = 3 / (10/K_n + 2/K_p).
+  BrazilianSpec s = base_spec();
+  const double R = s.sphere_radius_m;
+  s.diameter_m = 20 * R;
+  s.thickness_m = 4 * R;
+  s.disc_file = lattice_disc_csv("brazilian_elastic", s.diameter_m, s.thickness_m, R, false);
+  s.material.normal_cohesion_Pa = 1e13;  // unbreakable
+  s.material.shear_cohesion_Pa = 1e13;
+  s.material.friction_deg = 0;  // frictionless platens: no tangential load on the columns
+  // Tiny shear stiffness: the free neighbour columns couple through K_s only; the extra
+  // stiffness is about n(n-1)/3·K_s/K_n = 37·1e-4 < 0.4 % of a column's (derived from the
+  // linear displacement profile along the column).
+  s.material.stiffness_ratio = 1e-4;
+  s.bond.moments = false;
+  s.platen_speed_m_s = 0.01;  // closure 0.4 R in ~400 column wave transits: quasi-static
+  s.max_closure_rel = 0.002;
+  const BrazilianResult r = run_brazilian(s);
+  CHECK(r.bonds_broken == 0);
+  CHECK(r.reached_limit);
+  const double kn = s.material.young_Pa * R;
+  const double kp =
+      2 * s.material.young_Pa * s.platen_young_Pa * R / (s.material.young_Pa + s.platen_young_Pa);
+  const double expected = 3 / (10 / kn + 2 / kp);
+  // Least-squares slope over the second half of the record (past the start-up transient).
+  const std::size_t n = r.force_N.size();
+  REQUIRE(n > 20);
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, m = 0;
+  for (std::size_t i = n / 2; i < n; ++i) {
+    sx += r.closure_m[i];
+    sy += r.force_N[i];
+    sxx += r.closure_m[i] * r.closure_m[i];
+    sxy += r.closure_m[i] * r.force_N[i];
+    ++m;
+  }
+  const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+  INFO("slope " << slope << " N/m, expected " << expected << " N/m");
+  // 2 %: the shear coupling (< 0.4 %) plus the dynamic ripple of the damped columns at this
+  // loading rate; a wrong stiffness convention (factor 2 or π) would be far outside.
+  CHECK(slope == Approx(expected).epsilon(0.02));
+}
+
+TEST_CASE("brazilian: sigma_t increases with the bond strength", "[brazilian]") {
+  BrazilianSpec s = fcc_disc_spec("brazilian_monotone");
+  double last = 0;
+  for (double sc : {1e6, 2e6, 4e6}) {
+    s.material.normal_cohesion_Pa = sc;
+    s.material.shear_cohesion_Pa = 0.5 * sc;
+    const BrazilianResult r = run_brazilian(s);
+    INFO("sigma_c = " << sc << " Pa: sigma_t = " << r.tensile_strength_Pa << " Pa, "
+                      << r.bonds_broken << " bonds broken, " << r.steps << " steps");
+    CHECK(!r.reached_limit);
+    CHECK(r.bonds_broken > 0);
+    CHECK(r.tensile_strength_Pa > last);
+    // σ_t from its definition on the recorded peak (ISRM 1978).
+    CHECK(r.tensile_strength_Pa ==
+          Approx(2 * r.peak_force_N / (M_PI * s.diameter_m * s.thickness_m)).epsilon(1e-12));
+    last = r.tensile_strength_Pa;
+  }
+}
+
+TEST_CASE("brazilian: same input, same threads -> identical record", "[brazilian]") {
+  BrazilianSpec s = fcc_disc_spec("brazilian_repro");
+  // One thread here (the multi-threaded rerun is in tests/apps/calibrate_impact_cli.sh): on a
+  // loaded 2-core CI machine an OpenMP team of 2 can be far slower than 1.
+  const BrazilianResult a = run_brazilian(s);
+  const BrazilianResult b = run_brazilian(s);
+  CHECK(a.peak_force_N == b.peak_force_N);
+  CHECK(a.force_N == b.force_N);
+  CHECK(a.bonds_broken == b.bonds_broken);
+  CHECK(a.cracks.size() == b.cracks.size());
+}
+
+TEST_CASE("brazilian: Brent calibration reaches the target; a bad bracket is an input error",
+          "[brazilian]") {
+  BrazilianCalibrationSpec c;
+  c.specimen = fcc_disc_spec("brazilian_calib");
+  c.specimens = 1;  // a disc file: every specimen is the same disc
+  c.shear_to_normal_cohesion = 0.5;
+  c.tolerance_rel = 0.03;
+  c.quasi_static_check = true;
+  c.quasi_static_tolerance = 0.15;
+  c.specimen.material.normal_cohesion_Pa = 2e6;
+  // A target strength computed by the same scene at σ_c = 3 MPa: the calibration must find a σ_c
+  // whose σ_t is within the tolerance of it.
+  BrazilianSpec probe = c.specimen;
+  probe.material.normal_cohesion_Pa = 3e6;
+  probe.material.shear_cohesion_Pa = 1.5e6;
+  c.target_tensile_strength_Pa = run_brazilian(probe).tensile_strength_Pa;
+  const BrazilianCalibrationResult r = calibrate_brazilian(c);
+  CHECK(std::abs(r.simulated_tensile_strength_Pa - c.target_tensile_strength_Pa) <=
+        c.tolerance_rel * c.target_tensile_strength_Pa);
+  CHECK(r.shear_cohesion_Pa == Approx(0.5 * r.normal_cohesion_Pa));
+  CHECK(r.slope_dsigma_t_dsigma_c > 0);
+  CHECK(r.quasi_static_ok);
+  CHECK(r.material.normal_cohesion_Pa == r.normal_cohesion_Pa);
+
+  c.bracket_Pa = std::array<double, 2>{5e6, 6e6};  // both ends too strong: no sign change
+  c.quasi_static_check = false;
+  try {
+    calibrate_brazilian(c);
+    FAIL("expected an InputError");
+  } catch (const pulvis::InputError& e) {
+    CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("bracket_Pa"));
+  }
+}
