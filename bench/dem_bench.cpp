@@ -28,8 +28,8 @@ Material bench_material() {
   m.stiffness_ratio = 0.3;
   m.density_kg_m3 = kRho;
   m.friction_deg = 30;
-  m.normal_cohesion_Pa = 5e6;
-  m.shear_cohesion_Pa = 10e6;
+  m.normal_cohesion_Pa = 1e6;  // weak enough that a 10 m/s impact breaks bonds
+  m.shear_cohesion_Pa = 2e6;
   m.interaction_ratio = 1.05;
   return m;
 }
