@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <sstream>
 
@@ -48,19 +49,28 @@ double impact_speed_m_s(double W, Target target) {
   return target == Target::plane ? std::sqrt(2.0 * W) : std::sqrt(8.0 * W);
 }
 
-CampaignConfig read_campaign_config(const TomlDoc& doc) {
+CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& material_override) {
   CampaignConfig c;
   c.file = doc.file;
   c.text = doc.text;
   const TomlTable root = TomlTable::root(doc);
-  root.check_keys(
-      {"name", "description", "material_file", "material", "bond", "campaign", "run", "output"});
+  root.check_keys({"name", "description", "material_file", "material", "bond", "campaign", "run",
+                   "output", "grid"});
   c.name = root.optional_string("name").value_or("");
   if (auto mf = root.optional_string("material_file")) c.material_file = root.resolve_path(*mf);
 
   dem::ImpactSpec& s = c.impact;
   {
-    const dem::MaterialAndBond mb = dem::read_scene_material(doc);
+    TomlDoc with_override;
+    if (!material_override.empty()) {
+      // The same reader as a scene's material_file, on a copy that names the override instead.
+      with_override = doc;
+      with_override.root.erase("material");
+      c.material_file = std::filesystem::absolute(material_override).lexically_normal().string();
+      with_override.root.insert_or_assign("material_file", c.material_file);
+    }
+    const dem::MaterialAndBond mb =
+        dem::read_scene_material(material_override.empty() ? doc : with_override);
     s.material = mb.material;
     s.bond = mb.bond;
   }
@@ -143,6 +153,16 @@ CampaignConfig read_campaign_config(const TomlDoc& doc) {
     out->check_keys({"snapshots", "snapshot_every"});
     c.snapshots = out->optional_bool("snapshots").value_or(false);
     c.snapshot_every = static_cast<int>(read_int_at_least(*out, "snapshot_every", 0, 0, 1 << 30));
+  }
+  if (auto g = root.optional_table("grid")) {
+    // Same keys and meaning as a mill config's [grid] (docs/mill_pbm.md).
+    g->check_keys({"top_size_um", "ratio", "classes"});
+    const double top = g->positive("top_size_um", g->get_double("top_size_um"));
+    const double ratio = g->get_double("ratio");
+    if (!(ratio > 1 && ratio <= 10)) g->fail("ratio", fmt(ratio), "a ratio in (1, 10]");
+    if (!g->has("classes")) g->fail("classes", "", "an integer >= 2 (the sink included)");
+    const long long n = read_int_at_least(*g, "classes", 0, 2, 10000);
+    c.kernels_grid = pbm::SizeGrid::geometric(1e-6 * top, ratio, static_cast<std::size_t>(n));
   }
   return c;
 }

@@ -8,13 +8,17 @@
 //               target_young_Pa, broken_if_largest_below, quiet_time_s
 //   [run]       dt_safety, end_time_s, threads (cases at once), damping
 //   [output]    snapshots (false), snapshot_every
+//   [grid]      top_size_um, ratio, classes (optional: the mill grid to tabulate B/b on; then
+//               mill_pbm --kernels refuses a mill with another grid)
 // See data/campaigns/demo.toml for every key with its default.
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "common/toml_util.hpp"
 #include "coupling/campaign.hpp"
 #include "dem/impact.hpp"
+#include "pbm/size_grid.hpp"
 
 namespace pulvis::coupling {
 
@@ -34,10 +38,15 @@ struct CampaignConfig {
   int threads = 1;  ///< [run] threads: cases at once (the command line overrides it)
   bool snapshots = false;
   int snapshot_every = 0;
+  /// [grid]: kernels.h5 then carries B/b on this grid (coupling/kernels_file.hpp).
+  std::optional<pbm::SizeGrid> kernels_grid;
 };
 
 /// Reads and validates DOC; every bad value is an InputError naming the file and dotted key.
-CampaignConfig read_campaign_config(const TomlDoc& doc);
+/// MATERIAL_FILE_OVERRIDE (command line --material): a material file used instead of the
+/// document's material_file or [material] (the document's own [bond] still applies).
+CampaignConfig read_campaign_config(const TomlDoc& doc,
+                                    const std::string& material_file_override = "");
 
 /// Every value that changes a case's result, one "key = value" per line with 17 significant
 /// digits (threads, snapshots and comments are not in it): what the folder hash covers.

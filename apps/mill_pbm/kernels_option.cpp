@@ -1,0 +1,48 @@
+#include "apps/mill_pbm/kernels_option.hpp"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "coupling/kernels_file.hpp"
+#include "coupling/kernels_to_pbm.hpp"
+#include "coupling/stressing.hpp"
+
+namespace pulvis::apps {
+
+pbm::Kernels kernels_from_campaign(const std::string& kernels_h5, const pbm::MillConfig& cfg,
+                                   const std::string& stressing_toml) {
+  const std::string sfile = stressing_toml.empty() ? cfg.file : stressing_toml;
+  const TomlDoc doc = stressing_toml.empty() ? parse_toml(cfg.text, cfg.file) : load_toml(sfile);
+  const TomlTable root = TomlTable::root(doc);
+  if (!root.has("stressing"))
+    throw InputError(sfile, "stressing", "(missing)",
+                     "a [stressing] table (docs/kernels.md §4): the mill's stressing frequency and "
+                     "energies turn campaign kernels into S and b");
+  const coupling::Stressing stressing = coupling::read_stressing(root.table("stressing"));
+  const coupling::Kernels k = coupling::read_kernels(kernels_h5);
+  coupling::PbmKernels pk;
+  try {
+    pk = coupling::kernels_to_pbm(k, cfg.grid, stressing);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(sfile, std::string("stressing: ") + e.what());
+  }
+  pbm::Kernels out;
+  out.S_per_s = pk.S_per_s;
+  out.b = pk.b;
+  std::ostringstream o;
+  o << "campaign kernels " << kernels_h5
+    << " (f_Mat = " << format_number(k.probability.f_mat_kg_per_J_m)
+    << " kg/(J m), x*W_m,min = " << format_number(k.probability.x_w_min_J_m_per_kg)
+    << " J m/kg, A = " << format_number(k.jk.A) << ", b = " << format_number(k.jk.b_per_kWh_per_t)
+    << " t/kWh) with stressing from " << sfile;
+  if (!stressing.description.empty()) o << " (" << stressing.description << ")";
+  const long extrapolated = static_cast<long>((pk.extrapolated.array() != 0).count());
+  if (extrapolated > 0)
+    o << "; " << extrapolated << " b_ij entries are finer than the DEM resolves (extrapolated)";
+  out.origin = o.str();
+  return out;
+}
+
+}  // namespace pulvis::apps

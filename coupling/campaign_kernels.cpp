@@ -1,0 +1,173 @@
+#include "coupling/campaign_kernels.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/atomic_file.hpp"
+#include "common/error.hpp"
+#include "common/h5_file.hpp"
+#include "common/version.hpp"
+#include "coupling/kernels_file.hpp"
+#include "dem/scene_config.hpp"
+
+namespace pulvis::coupling {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string provenance(const CampaignConfig& c, const CampaignRecord& rec) {
+  std::ostringstream o;
+  o << "pulvis " << pulvis::version << " campaign " << (c.name.empty() ? c.file : c.name) << '\n'
+    << "config " << c.file << " (hash " << rec.hash << ")";
+  if (!c.material_file.empty()) o << ", material " << c.material_file;
+  o << '\n';
+  return o.str();
+}
+
+// gnuplot on PATH (plots are optional: a missing gnuplot is reported, not an error).
+std::string find_gnuplot() {
+  const char* path = std::getenv("PATH");
+  if (!path) return "";
+  std::stringstream s(path);
+  std::string d;
+  while (std::getline(s, d, ':')) {
+    if (d.empty()) continue;
+    const fs::path p = fs::path(d) / "gnuplot";
+    std::error_code ec;
+    if (fs::is_regular_file(p, ec) &&
+        (fs::status(p, ec).permissions() & fs::perms::owner_exec) != fs::perms::none)
+      return p.string();
+  }
+  return "";
+}
+
+std::string quote(const fs::path& p) {
+  std::string out = "'";
+  for (char ch : p.string()) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return out + "'";
+}
+
+}  // namespace
+
+CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs::path& dir,
+                                               const CampaignKernelsOptions& options) {
+  CampaignKernelsReport rep;
+  const std::vector<ImpactOutcome> outcomes = collect_outcomes(c.grid, dir);
+  const CampaignRecord rec = campaign_record(c);
+  rep.impacts = outcomes.size();
+  for (const auto& o : outcomes) rep.broken += o.broken ? 1 : 0;
+
+  // The fits need both outcomes (MODEL §2: a binomial likelihood has no optimum otherwise) and
+  // at least two breaking impacts for t10(E).
+  if (rep.broken == 0)
+    throw InputError(c.file, "campaign.energies_J_per_kg",
+                     "(none of " + std::to_string(rep.impacts) + " impacts broke)",
+                     "energies high enough that some impacts break");
+  if (rep.broken == rep.impacts)
+    throw InputError(c.file, "campaign.energies_J_per_kg",
+                     "(all " + std::to_string(rep.impacts) + " impacts broke)",
+                     "energies low enough that some impacts survive (the threshold x*W_m,min "
+                     "needs unbroken impacts)");
+  if (rep.broken < 2)
+    throw InputError(c.file, "campaign.repeats", "(only one impact broke)",
+                     "more repeats or energies: the t10 fit needs two broken impacts");
+  Kernels k;
+  try {
+    // With [grid] the pooled B/b is tabulated on it (and mill_pbm checks the mill's grid);
+    // without, kernels_to_pbm builds b on any mill grid from the t_n curves.
+    k = build_kernels(outcomes, c.kernels_grid);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(c.file, std::string("the campaign's outcomes cannot be fitted: ") + e.what());
+  }
+  k.campaign_config = c.text;
+  k.material = dem::material_toml(c.impact.material, c.impact.bond,
+                                  c.material_file.empty() ? "material: [material] of " + c.file
+                                                          : "material: " + c.material_file);
+  k.seeds = "campaign seed " + std::to_string(c.grid.seed) + ", config hash " + rec.hash +
+            "; impact seeds: " + seeds_text(outcomes);
+  rep.probability = k.probability;
+  rep.jk = k.jk;
+  const std::vector<ProbabilityCell>& cells = k.cells;
+
+  const std::string prov = provenance(c, rec);
+  const fs::path outcomes_csv = dir / "outcomes.csv";
+  write_outcomes_table_csv(outcomes_csv, outcomes, prov);
+  write_kernels(dir, k);
+  rep.files.push_back(dir / "kernels.h5");
+  rep.files.push_back(dir / "kernels_summary.csv");
+  rep.files.push_back(outcomes_csv);
+
+  if (!options.plots) return rep;
+  const std::string gnuplot = find_gnuplot();
+  if (gnuplot.empty()) {
+    rep.plot_note = "no plots: gnuplot is not on PATH (install gnuplot-nox)";
+    return rep;
+  }
+  const fs::path plots = dir / "plots";
+  ensure_directory(plots);
+  // Data blocks for gnuplot: measured P with Wilson intervals per size; t10 of broken impacts.
+  const fs::path pdat = plots / "probability.dat", tdat = plots / "t10.dat";
+  write_file_atomically(pdat, [&](std::ostream& out) {
+    out << std::setprecision(10) << "# W_m_J_per_kg P_measured P_low P_high (one block per size)\n";
+    double last = -1;
+    for (const auto& cell : cells) {
+      if (last >= 0 && cell.size_m != last) out << "\n\n";
+      last = cell.size_m;
+      const BinomialInterval w = wilson_interval(cell.broken, cell.n);
+      out << cell.W_J_per_kg << ' ' << static_cast<double>(cell.broken) / cell.n << ' ' << w.low
+          << ' ' << w.high << '\n';
+    }
+  });
+  write_file_atomically(tdat, [&](std::ostream& out) {
+    out << std::setprecision(10) << "# E_kWh_per_t t10 size_um (broken impacts)\n";
+    for (const auto& o : outcomes)
+      if (o.broken)
+        out << o.W_m_J_per_kg / kJ_per_kg_per_kWh_per_t << ' ' << o.t10 << ' ' << o.size_m * 1e6
+            << '\n';
+  });
+  const fs::path pgp = plots / "plots.gp";
+  const fs::path ppng = plots / "breakage_probability.png", tpng = plots / "t10_energy.png";
+  write_file_atomically(pgp, [&](std::ostream& out) {
+    const auto& f = rep.probability;
+    out << std::setprecision(12);
+    out << "set terminal pngcairo size 900,600\nset datafile commentschars '#'\n";
+    out << "f = " << f.f_mat_kg_per_J_m << "\nC = " << f.x_w_min_J_m_per_kg << '\n';
+    out << "P(x, W) = (W > C/x) ? 1 - exp(-f*x*(W - C/x)) : 0\n";
+    out << "set output " << quote(ppng) << '\n';
+    out << "set logscale x\nset xlabel 'W_m [J/kg]'\nset ylabel 'breakage probability'\n"
+           "set yrange [-0.05:1.05]\nset key left top\nset samples 400\n";
+    out << "set title 'P(x, W_m) = 1 - exp(-f_{Mat} x (W_m - W_{m,min})), points: DEM with 95% "
+           "Wilson intervals'\n";
+    out << "plot ";
+    for (std::size_t s = 0; s < c.grid.sizes_m.size(); ++s) {
+      const double x = c.grid.sizes_m[s];
+      char lab[64];
+      std::snprintf(lab, sizeof lab, "%.4g mm", x * 1e3);
+      out << (s ? ", " : "") << quote(pdat) << " index " << s
+          << " using 1:2:3:4 with yerrorbars lc " << s + 1 << " pt 7 title 'DEM " << lab << "', "
+          << "P(" << x << ", x) lc " << s + 1 << " title 'fit " << lab << "'";
+    }
+    out << "\nunset logscale x\nset output " << quote(tpng) << '\n';
+    out << "set xlabel 'E_{cs} [kWh/t]'\nset ylabel 't_{10}'\nset yrange [0:*]\n"
+           "set title 'JKMRC t_{10} = A (1 - exp(-b E_{cs}))'\n";
+    out << "A = " << rep.jk.A << "\nb = " << rep.jk.b_per_kWh_per_t << '\n';
+    out << "plot " << quote(tdat) << " using 1:2 with points pt 7 title 'DEM (broken impacts)', "
+        << "A*(1-exp(-b*x)) lw 2 title 'fit'\n";
+  });
+  const std::string cmd = quote(gnuplot) + " " + quote(pgp) + " 2>" + quote(plots / "gnuplot.log");
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    rep.plot_note = "no plots: gnuplot failed (see " + (plots / "gnuplot.log").string() + ")";
+  } else {
+    rep.files.push_back(ppng);
+    rep.files.push_back(tpng);
+  }
+  return rep;
+}
+
+}  // namespace pulvis::coupling
