@@ -227,3 +227,40 @@ TEST_CASE("Crops: centres inside, counts agree between seeds, oversized crops re
   CHECK_NOTHROW(crop_sphere(loose, 0.5 * L, 1));
   CHECK_THROWS_AS(crop_sphere(loose, 1.0 * L, 1), std::invalid_argument);
 }
+
+TEST_CASE("Generator: dense frictionless packing at the target stress, cached and reproducible") {
+  PackingSpec spec;
+  spec.n_spheres = 300;  // small: the test runs ~30000 steps; 4000 spheres take ~20 s
+  spec.r_rel_fuzz = 0.1;
+  spec.seed = 21;
+  const fs::path dir = temp_file("generator_cache");
+  fs::remove_all(dir);
+  PackingReport rep;
+  const Packing p = load_or_generate(dir, spec, &rep);
+  REQUIRE(fs::exists(packing_cache_path(dir, spec)));
+  REQUIRE(p.size() == 300);
+  REQUIRE(p.box_m);
+  // Frictionless random close packing is φ ≈ 0.64 (Scott & Kilgour 1969; O'Hern et al. 2003);
+  // 300 spheres and a finite compression rate scatter it by about ±0.01.
+  CHECK(solid_fraction(p) > 0.61);
+  CHECK(solid_fraction(p) < 0.66);
+  CHECK(rep.solid_fraction == Approx(solid_fraction(p)).epsilon(1e-9));
+  CHECK(rep.mean_stress_Pa == Approx(spec.target_stress_rel_E * spec.young_Pa).epsilon(0.05));
+  CHECK(rep.unbalanced < spec.unbalanced_tol);
+  // Isostatic frictionless packings have Z ≈ 6 contacts per sphere (rattlers lower the mean).
+  CHECK(rep.mean_coordination > 5.0);
+  CHECK(rep.mean_coordination < 6.6);
+  // At p = 3e-4·E the mean overlap is ~1e-3·R; none may exceed 2 % of R (brute-force check).
+  CHECK(periodic_overlap_max(p) < 0.02);
+  CHECK(periodic_overlap_max(p) == Approx(rep.max_overlap_rel_R).margin(1e-3));
+  for (const auto& c : p.center_m)
+    for (int k = 0; k < 3; ++k) CHECK((c[k] >= 0 && c[k] < (*p.box_m)[k]));
+
+  // Cached: the second call reads the file; a fresh generation is bit-identical.
+  PackingReport rep2;
+  const Packing cached = load_or_generate(dir, spec, &rep2);
+  CHECK(cached.center_m == p.center_m);
+  CHECK(rep2.steps == rep.steps);
+  CHECK(generate_packing(spec).center_m == p.center_m);
+  fs::remove_all(dir);
+}
