@@ -52,7 +52,8 @@ ImpactOutcome outcome_from_impact(const CampaignCase& k, const dem::ImpactResult
   return o;
 }
 
-CaseRunner dem_case_runner(const CampaignConfig& c, const fs::path& dir) {
+CaseRunner dem_case_runner(const CampaignConfig& c, const fs::path& dir,
+                           const fs::path& packing_cache_dir) {
   struct State {
     std::mutex map_mutex;
     // One mutex and "warm" flag per (packing, size index): the first case of a key generates and
@@ -60,7 +61,7 @@ CaseRunner dem_case_runner(const CampaignConfig& c, const fs::path& dir) {
     std::map<std::pair<int, int>, std::pair<std::unique_ptr<std::mutex>, bool>> keys;
   };
   auto state = std::make_shared<State>();
-  const fs::path cache = dir / "packings";
+  const fs::path cache = packing_cache_dir.empty() ? dir / "packings" : packing_cache_dir;
   return [&c, dir, cache, state](const CampaignCase& k) -> ImpactOutcome {
     ensure_directory(cache);
     const dem::ImpactSpec spec = case_impact_spec(c, k, cache);

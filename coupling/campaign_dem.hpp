@@ -22,6 +22,9 @@ ImpactOutcome outcome_from_impact(const CampaignCase& k, const dem::ImpactResult
 /// snapshots on, outputs in DIR/impacts/case_NNNNNN/). The first case of each (packing, size)
 /// in this process runs alone for that key, so concurrent threads never generate the same
 /// source packing twice. C must outlive the runner.
-CaseRunner dem_case_runner(const CampaignConfig& c, const std::filesystem::path& dir);
+/// PACKING_CACHE_DIR ("" = DIR/packings) holds the generated source packings; sharing one
+/// between campaigns of the same sphere size saves regenerating them (results do not change).
+CaseRunner dem_case_runner(const CampaignConfig& c, const std::filesystem::path& dir,
+                           const std::filesystem::path& packing_cache_dir = {});
 
 }  // namespace pulvis::coupling

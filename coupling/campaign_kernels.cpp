@@ -62,6 +62,10 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
   rep.impacts = outcomes.size();
   for (const auto& o : outcomes) rep.broken += o.broken ? 1 : 0;
 
+  const std::string prov = provenance(c, rec);
+  const fs::path outcomes_csv = dir / "outcomes.csv";
+  write_outcomes_table_csv(outcomes_csv, outcomes, prov);  // before the fits: kept if they fail
+
   // The fits need both outcomes (MODEL §2: a binomial likelihood has no optimum otherwise) and
   // at least two breaking impacts for t10(E).
   if (rep.broken == 0)
@@ -94,9 +98,6 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
   rep.jk = k.jk;
   const std::vector<ProbabilityCell>& cells = k.cells;
 
-  const std::string prov = provenance(c, rec);
-  const fs::path outcomes_csv = dir / "outcomes.csv";
-  write_outcomes_table_csv(outcomes_csv, outcomes, prov);
   write_kernels(dir, k);
   rep.files.push_back(dir / "kernels.h5");
   rep.files.push_back(dir / "kernels_summary.csv");

@@ -31,6 +31,7 @@ struct CampaignArgs {
   std::string config;
   std::string out;
   std::string material;
+  std::string packing_cache;
   int threads = 0;  // 0: [run] threads of the config
   long max_cases = -1;
   bool no_progress = false;
@@ -172,7 +173,7 @@ int run_campaign_command(const CampaignArgs& a) {
         opt.rank = ranks.rank();
         opt.ranks = ranks.size();
         opt.progress = !a.no_progress && root;
-        rep = run_campaign_cases(cfg.grid, dir, dem_case_runner(cfg, dir), opt);
+        rep = run_campaign_cases(cfg.grid, dir, dem_case_runner(cfg, dir, a.packing_cache), opt);
       }))
     return code;
   const long resumed_cases = ranks.sum(static_cast<long>(rep.already_done));
@@ -219,6 +220,8 @@ void register_campaign(CLI::App& app, Action& run) {
   sub->add_option("--material", args->material,
                   "material file used instead of the config's material (e.g. the material.toml "
                   "written by `calibrate_breakage brazilian`)");
+  sub->add_option("--packing-cache", args->packing_cache,
+                  "folder of cached source packings (default DIR/packings); shareable");
   sub->add_option("--threads", args->threads,
                   "impacts run at once, one DEM thread each (default: [run] threads)");
   sub->add_option("--max-cases", args->max_cases,
