@@ -1,11 +1,166 @@
+// calibrate_breakage bed BED.toml [--out DIR]: a periodic bed of agglomerates under mill-like
+// loading (issue 7, dem/bed.hpp); time series, fragments, summary and bed kernels in DIR.
+// With --study, the one-at-a-time operating-parameter study of the [study] table (the seed
+// paper's Section 4): DIR/study/<parameter>_<k>/ per run, DIR/study.csv and DIR/study.gp.
+#include "dem/bed.hpp"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
 #include "apps/calibrate_breakage/commands.hpp"
+#include "common/atomic_file.hpp"
 #include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "coupling/bed_kernels.hpp"
+#include "coupling/kernels_file.hpp"
+#include "dem/bed_config.hpp"
 
 namespace pulvis::apps {
-void register_bed(CLI::App& app, Action& run) {
-  auto* sub = app.add_subcommand("bed", "(not yet implemented)");
-  sub->callback([&run] {
-    run = [] () -> int { throw RuntimeError("calibrate_breakage bed is not implemented yet"); };
-  });
+namespace {
+
+struct BedArgs {
+  std::string config;
+  std::string out = "bed_out";
+  std::string impact_kernels;
+  int threads = 0;
+  bool quiet = false;
+  bool study = false;
+};
+
+struct StudyRow {
+  std::string parameter;
+  double value;
+  dem::BedResult r;
+};
+
+dem::BedResult run_one(const dem::BedSpec& spec, const TomlDoc& doc, const BedArgs& a,
+                       const std::filesystem::path& dir) {
+  const dem::Packing source = dem::bed_source_packing(spec);
+  dem::BedOutputs out;
+  out.dir = dir.string();
+  out.progress = !a.quiet;
+  out.config_text = doc.text;
+  out.config_file = a.config;
+  dem::BedResult r = dem::run_bed(spec, source, &out);
+  coupling::BedKernels k = coupling::bed_kernels(spec, r);
+  k.config = doc.text;
+  if (!a.impact_kernels.empty())
+    coupling::compare_with_impact(k, coupling::read_kernels(a.impact_kernels));
+  coupling::write_bed_kernels_h5(dir / "bed_kernels.h5", k);
+  coupling::write_bed_kernels_csv(dir / "bed_kernels.csv", k);
+  return r;
 }
+
+double broken_rate_per_strain(const dem::BedResult& r) {
+  // Mass-weighted selection per unit strain over the feed classes.
+  double s = 0, m = 0;
+  for (const auto& c : r.classes) {
+    s += c.selection_per_strain * c.mass_kg;
+    m += c.mass_kg;
+  }
+  return m > 0 ? s / m : 0;
+}
+
+int run_bed_command(const BedArgs& a) {
+  const TomlDoc doc = load_toml(a.config);
+  dem::BedSpec spec = dem::read_bed_config(doc);
+  if (a.threads > 0) spec.threads = a.threads;
+  // Study lists are read (and checked) before anything runs.
+  std::vector<std::pair<std::string, std::vector<double>>> study;
+  if (a.study) {
+    const TomlTable root = TomlTable::root(doc);
+    const TomlTable st = root.table("study");
+    st.check_keys({"strain_rate_1_s", "confining_stress_MPa", "feed_scale", "cohesion_scale"});
+    for (const char* key :
+         {"strain_rate_1_s", "confining_stress_MPa", "feed_scale", "cohesion_scale"})
+      if (st.has(key)) {
+        auto v = st.get_double_array(key);
+        for (double x : v) st.positive(key, x);
+        study.emplace_back(key, v);
+      }
+    if (study.empty()) st.fail("strain_rate_1_s", "", "at least one study list");
+    if (spec.loading != dem::BedLoading::shear_servo)
+      for (const auto& [k, v] : study)
+        if (k == "confining_stress_MPa")
+          st.fail(k, "", "a shear_servo bed ([loading] mode) for a confining-stress study");
+  }
+  const std::filesystem::path out(a.out);
+  const dem::BedResult r = run_one(spec, doc, a, out);
+  std::cout << "bed: " << r.spheres << " spheres in " << r.parents.size() << " agglomerates, "
+            << to_string(spec.loading) << " to strain " << spec.end_strain << ", "
+            << r.broken_tension + r.broken_shear + r.broken_moment << " bonds broken, "
+            << r.specific_energy_J_per_kg << " J/kg input -> " << a.out << "\n";
+  if (!a.study) return 0;
+
+  std::vector<StudyRow> rows;
+  rows.push_back({"base", 0, r});
+  for (const auto& [key, values] : study)
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      dem::BedSpec s = spec;
+      const double v = values[k];
+      if (key == "strain_rate_1_s") s.strain_rate_1_s = v;
+      if (key == "confining_stress_MPa") s.confining_stress_Pa = v * 1e6;
+      if (key == "feed_scale")
+        for (auto& c : s.feed) c.diameter_m *= v;
+      if (key == "cohesion_scale") {
+        s.material.normal_cohesion_Pa *= v;
+        s.material.shear_cohesion_Pa *= v;
+      }
+      dem::validate(s, a.config);
+      const auto dir = out / "study" / (key + "_" + std::to_string(k));
+      rows.push_back({key, v, run_one(s, doc, a, dir)});
+    }
+  write_file_atomically(out / "study.csv", [&](std::ostream& o) {
+    o.precision(8);
+    o << "# one-at-a-time operating-parameter study around " << a.config
+      << " (base row = the config itself)\n";
+    o << "parameter,value,broken_bonds_per_strain,selection_per_strain,"
+         "specific_energy_J_per_kg,mean_pressure_Pa,inertial_number\n";
+    for (const auto& row : rows) {
+      const auto& s = row.r.samples;
+      const double strain = s.empty() ? 0 : s.back().strain;
+      const double broken = double(row.r.broken_tension + row.r.broken_shear + row.r.broken_moment);
+      double p = 0;
+      for (std::size_t k = s.size() / 2; k < s.size(); ++k) p += -s[k].stress_Pa.trace() / 3;
+      p /= std::max<std::size_t>(1, s.size() - s.size() / 2);
+      o << row.parameter << ',' << row.value << ',' << (strain > 0 ? broken / strain : 0) << ','
+        << broken_rate_per_strain(row.r) << ',' << row.r.specific_energy_J_per_kg << ',' << p << ','
+        << (s.empty() ? 0 : s.back().inertial_number) << '\n';
+    }
+  });
+  write_file_atomically(out / "study.gp", [&](std::ostream& o) {
+    o << "# gnuplot " << (out / "study.gp").string() << " -> study.png\n"
+      << "set terminal pngcairo size 1200,800\nset output 'study.png'\nset datafile separator ','\n"
+      << "set multiplot layout 2,2\nset logscale y\nset ylabel 'broken bonds per unit strain'\n";
+    for (const auto& [key, values] : study)
+      o << "set xlabel '" << key << "'\nplot 'study.csv' using ($0>0 && strcol(1) eq '" << key
+        << "' ? $2 : 1/0):3 with linespoints title '" << key << "'\n";
+    o << "unset multiplot\n";
+  });
+  const std::string cmd = "cd '" + out.string() + "' && gnuplot study.gp > /dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0)
+    std::cerr << "bed: gnuplot failed or is missing; study.csv and study.gp are written\n";
+  std::cout << "bed study: " << rows.size() << " runs -> " << (out / "study.csv").string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void register_bed(CLI::App& app, Action& run) {
+  auto args = std::make_shared<BedArgs>();
+  auto* sub = app.add_subcommand(
+      "bed", "periodic bed of agglomerates under shear / compression / confined shear (issue 7)");
+  sub->add_option("config", args->config, "bed scene TOML (see data/beds/)")->required();
+  sub->add_option("--out", args->out, "output folder (default bed_out)");
+  sub->add_option("--threads", args->threads, "threads (overrides [run] threads)");
+  sub->add_option("--impact-kernels", args->impact_kernels,
+                  "impact kernels.h5 to compare with at equal specific energy");
+  sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
+  sub->add_flag("--quiet", args->quiet, "no progress line");
+  sub->callback([&run, args] { run = [args]() -> int { return run_bed_command(*args); }; });
+}
+
 }  // namespace pulvis::apps

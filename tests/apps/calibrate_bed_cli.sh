@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# calibrate_breakage bed: bad input gives one line and exit code 2 (issue 7), nothing written.
+# Usage: calibrate_bed_cli.sh BIN_DIR SOURCE_DIR
+set -u
+BIN="$1/calibrate_breakage"
+[ -x "$BIN" ] || BIN="$(dirname "$1")/calibrate_breakage/calibrate_breakage"
+[ -x "$BIN" ] || BIN="$(find "$(dirname "$1")" -name calibrate_breakage -type f -perm -u+x | head -1)"
+SRC="$2"
+WORK="$(mktemp -d "${TMPDIR:-/tmp}/calibrate_bed_cli.XXXXXX")"
+trap 'rm -rf "$WORK"' EXIT
+fail=0
+
+base() {  # a valid scene; $1 replaces the [bed] table, $2 the [feed] table
+  cat <<TOML
+[material]
+young_Pa = 1e8
+stiffness_ratio = 0.46
+density_kg_m3 = 1350
+friction_deg = 30
+normal_cohesion_Pa = 1e6
+shear_cohesion_Pa = 5e5
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+[agglomerates]
+packing_file = "$WORK/pack.csv"
+$2
+$1
+[loading]
+mode = "shear"
+strain_rate_1_s = 100
+end_strain = 0.1
+TOML
+}
+
+# A tiny periodic packing file: a simple cubic lattice of touching spheres (phi = 0.52).
+{
+  echo "# box_m = 0.002,0.002,0.002"
+  echo "x_m,y_m,z_m,radius_m"
+  for i in 0 1 2 3 4 5 6 7 8 9; do for j in 0 1 2 3 4 5 6 7 8 9; do for k in 0 1 2 3 4 5 6 7 8 9; do
+    echo "$(echo "scale=6; (2*$i+1)/10000" | bc),$(echo "scale=6; (2*$j+1)/10000" | bc),$(echo "scale=6; (2*$k+1)/10000" | bc),0.0001"
+  done; done; done
+} > "$WORK/pack.csv"
+
+expect2() {  # name, config text, expected substring of stderr
+  printf '%s\n' "$2" > "$WORK/$1.toml"
+  "$BIN" bed "$WORK/$1.toml" --out "$WORK/out_$1" --quiet > "$WORK/$1.out" 2> "$WORK/$1.err"
+  local rc=$?
+  local lines; lines=$(wc -l < "$WORK/$1.err")
+  if [ "$rc" -ne 2 ] || [ "$lines" -ne 1 ] || ! grep -q -- "$3" "$WORK/$1.err"; then
+    echo "FAIL $1: rc=$rc lines=$lines stderr: $(cat "$WORK/$1.err")"; fail=1
+  elif [ -e "$WORK/out_$1" ]; then
+    echo "FAIL $1: wrote $WORK/out_$1 despite bad input"; fail=1
+  else
+    echo "ok   $1: $(cat "$WORK/$1.err")"
+  fi
+}
+
+expect2 above_packing_limit "$(base $'[bed]\nagglomerates = 8\nsolid_fraction = 0.45' $'[feed]\nsizes_mm = [0.8]')" "packing limit"
+expect2 above_rcp "$(base $'[bed]\nagglomerates = 8\nsolid_fraction = 0.7' $'[feed]\nsizes_mm = [0.8]')" "bed.solid_fraction"
+expect2 larger_than_half_cell "$(base $'[bed]\nagglomerates = 1\nsolid_fraction = 0.2' $'[feed]\nsizes_mm = [0.8]')" "half the cell"
+expect2 unknown_key "$(base $'[bed]\nagglomerates = 8\nsolid_fractoin = 0.2' $'[feed]\nsizes_mm = [0.8]')" "solid_fractoin"
+expect2 bad_mode "$(base $'[bed]\nagglomerates = 8' $'[feed]\nsizes_mm = [0.8]' | sed 's/mode = "shear"/mode = "twist"/')" "loading.mode"
+expect2 fractions_mismatch "$(base $'[bed]\nagglomerates = 8' $'[feed]\nsizes_mm = [0.8, 0.6]\nmass_fractions = [1.0]')" "mass_fractions"
+"$BIN" bed "$WORK/missing.toml" --quiet 2> "$WORK/missing.err"; rc=$?
+if [ "$rc" -ne 2 ]; then echo "FAIL missing file: rc=$rc"; fail=1; else echo "ok   missing file"; fi
+exit $fail
