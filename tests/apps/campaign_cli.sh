@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# calibrate_breakage campaign: bad input -> one line + exit code 2 and no folder; a campaign
+# stopped part way (--max-cases, as if killed) and resumed gives exactly the case files and
+# kernels of one uninterrupted run (also across thread counts); a changed config refuses to
+# resume into the old folder. Usage: campaign_cli.sh BIN_DIR SOURCE_DIR
+set -euo pipefail
+bin=$1 src=$2
+cb="$bin/calibrate_breakage"
+tiny="$src/data/campaigns/ci_tiny.toml"
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/campaign_cli.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# expect_input_error NAME KEY CONFIG_TEXT: exit code 2, one stderr line naming the key, no folder.
+expect_input_error() {
+  local name=$1 key=$2 text=$3
+  printf '%s\n' "$text" >"$tmp/$name.toml"
+  set +e
+  "$cb" campaign "$tmp/$name.toml" -o "$tmp/out_$name" --no-progress >"$tmp/$name.out" 2>"$tmp/$name.err"
+  local rc=$?
+  set -e
+  [ "$rc" -eq 2 ] || fail "$name: exit code $rc, expected 2 ($(cat "$tmp/$name.err"))"
+  [ "$(wc -l <"$tmp/$name.err")" -eq 1 ] || fail "$name: expected one stderr line: $(cat "$tmp/$name.err")"
+  grep -q "$key" "$tmp/$name.err" || fail "$name: message does not name $key: $(cat "$tmp/$name.err")"
+  grep -q "$name.toml" "$tmp/$name.err" || fail "$name: message does not name the file"
+  [ ! -e "$tmp/out_$name" ] || fail "$name: output folder created on bad input"
+}
+
+base=$(cat "$tiny")
+expect_input_error empty_energies campaign.energies_J_per_kg \
+  "$(sed 's/^energies_J_per_kg = .*/energies_J_per_kg = []/' <<<"$base")"
+expect_input_error zero_repeats campaign.repeats "$(sed 's/^repeats = .*/repeats = 0/' <<<"$base")"
+expect_input_error negative_size campaign.sizes_mm "$(sed 's/^sizes_mm = .*/sizes_mm = [-1]/' <<<"$base")"
+expect_input_error unknown_key campaign.repeat "$(sed 's/^repeats = /repeat = /' <<<"$base")"
+expect_input_error both_lists campaign.speeds_m_s "$(sed 's/^repeats = .*/repeats = 2\nspeeds_m_s = [3]/' <<<"$base")"
+set +e
+"$cb" campaign "$tmp/missing.toml" -o "$tmp/out_missing" >/dev/null 2>"$tmp/missing.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "missing config: exit code $rc"
+
+# run_campaign NAME ARGS...: exit code 0 (kernels extracted) or 2 with the one-line "cannot be
+# fitted" message: ci_tiny's 200 um spheres cannot resolve x/10 of a 0.8-1.2 mm agglomerate, so
+# t10 is 0 and the JK fit is refused with a clear message. Either way the case files and
+# outcomes.csv are written, and extraction is a pure function of them.
+run_campaign() {
+  local name=$1; shift
+  set +e
+  "$cb" campaign "$tiny" --packing-cache "$tmp/packings" --no-progress --no-plots "$@" \
+    >"$tmp/$name.out" 2>"$tmp/$name.err"
+  local rc=$?
+  set -e
+  if [ "$rc" -eq 2 ]; then
+    grep -q "cannot be fitted" "$tmp/$name.err" || fail "$name: exit 2 without the fit message: $(cat "$tmp/$name.err")"
+  elif [ "$rc" -ne 0 ]; then
+    fail "$name: exit code $rc: $(cat "$tmp/$name.err")"
+  fi
+}
+
+# Uninterrupted reference run (2 threads).
+run_campaign full -o "$tmp/full" --threads 2
+[ -s "$tmp/full/campaign.toml" ] || fail "full run wrote no campaign.toml"
+[ -s "$tmp/full/outcomes.csv" ] || fail "full run wrote no outcomes.csv"
+[ "$(ls "$tmp/full/cases" | wc -l)" -eq 8 ] || fail "expected 8 case files"
+
+# Stopped after 3 impacts (as if killed), one saved case lost, then resumed on 1 thread.
+"$cb" campaign "$tiny" -o "$tmp/part" --packing-cache "$tmp/packings" --threads 2 --max-cases 3 \
+  --no-progress --no-plots >"$tmp/part1.out" 2>&1 || fail "staged run failed: $(cat "$tmp/part1.out")"
+grep -q "still to run" "$tmp/part1.out" || fail "staged run did not say it stopped"
+[ ! -e "$tmp/part/outcomes.csv" ] || fail "extraction from an incomplete campaign"
+[ "$(ls "$tmp/part/cases" | wc -l)" -eq 3 ] || fail "expected 3 case files after --max-cases 3"
+rm -f "$tmp/part/cases/case_000001.csv"
+run_campaign part2 -o "$tmp/part" --threads 1
+grep -q "2 found on disk" "$tmp/part2.err" || fail "resume did not skip the saved cases: $(cat "$tmp/part2.err")"
+diff -r "$tmp/full/cases" "$tmp/part/cases" >/dev/null || fail "resumed case files differ"
+diff "$tmp/full/outcomes.csv" "$tmp/part/outcomes.csv" >/dev/null || fail "outcomes differ"
+if [ -e "$tmp/full/kernels_summary.csv" ]; then
+  diff "$tmp/full/kernels_summary.csv" "$tmp/part/kernels_summary.csv" ||
+    fail "resumed kernels differ from the uninterrupted run"
+fi
+
+# A changed config (another seed) must not resume into the old folder.
+sed 's/^seed = .*/seed = 12/' "$tiny" >"$tmp/changed.toml"
+set +e
+"$cb" campaign "$tmp/changed.toml" -o "$tmp/full" --packing-cache "$tmp/packings" --no-progress \
+  >/dev/null 2>"$tmp/changed.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "changed config: exit code $rc, expected 2"
+grep -q "$tmp/full" "$tmp/changed.err" || fail "changed config: message does not name the folder"
+grep -q "different configuration" "$tmp/changed.err" || fail "changed config: unclear message"
+echo "campaign_cli: all checks passed"
