@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "apps/mill_pbm/kernels_option.hpp"
 #include "common/atomic_file.hpp"
 #include "common/cli_main.hpp"
 #include "common/error.hpp"
@@ -24,10 +25,16 @@ using namespace pulvis::pbm;
 int main(int argc, char** argv) {
   return run_main("mill_pbm", [&]() -> int {
     CLI::App app{"mill_pbm: product particle-size distribution of a coal mill (PBM)"};
-    std::string config_path, out_dir, compare_path;
+    std::string config_path, out_dir, compare_path, kernels_path, stressing_path;
     app.add_option("config", config_path, "mill config (TOML), see docs/mill_pbm.md")->required();
     app.add_option("--out", out_dir, "output directory (default out/mill_pbm/<config name>)");
     app.add_option("--compare", compare_path, "measured PSD (CSV size_um,cum_passing_pct)");
+    auto* kernels_opt =
+        app.add_option("--kernels", kernels_path,
+                       "campaign kernels.h5 (docs/kernels.md) instead of [selection]/[breakage]");
+    app.add_option("--stressing", stressing_path,
+                   "TOML holding the [stressing] table (default: the mill config itself)")
+        ->needs(kernels_opt);
     app.set_version_flag("--version", std::string(pulvis::version));
     try {
       app.parse(argc, argv);
@@ -39,10 +46,15 @@ int main(int argc, char** argv) {
       throw InputError("command line", e.what());
     }
 
-    MillConfig cfg = load_mill_config(config_path);
+    MillConfigOptions load_options;
+    load_options.external_kernels = !kernels_path.empty();
+    MillConfig cfg = load_mill_config(config_path, load_options);
     std::optional<MeasuredPsd> measured;
     if (!compare_path.empty()) measured = read_measured_psd(compare_path);
-    const Kernels& kernels = *cfg.kernels;
+    // Issue 5 hook: kernels from an impact campaign replace [selection]/[breakage].
+    const Kernels kernels = kernels_path.empty()
+                                ? *cfg.kernels
+                                : apps::kernels_from_campaign(kernels_path, cfg, stressing_path);
 
     MillResult result = run_mill(cfg, kernels);
     std::optional<PsdComparison> comparison;

@@ -145,6 +145,11 @@ bad unreadable_compare no_such.csv "no_such.csv" "cannot read" -- "$tmp/good.tom
 printf '[grid\ntop_size_um = 1000\n' >"$tmp/malformed.toml"
 bad malformed malformed.toml "line 1" "malformed TOML" -- "$tmp/malformed.toml"
 bad no_config "command line" "config" "required" --
+bad stressing_alone "command line" "--stressing" "requires --kernels" -- \
+  "$tmp/good.toml" --stressing "$src/data/campaigns/vertical_spindle_stressing.toml"
+bad kernels_missing no_such_kernels.h5 "no_such_kernels.h5" "does not exist" -- \
+  "$tmp/good.toml" --kernels "$tmp/no_such_kernels.h5" \
+  --stressing "$src/data/campaigns/vertical_spindle_stressing.toml"
 
 if [ $failures -ne 0 ]; then
   echo "$failures failure(s)"
