@@ -133,6 +133,8 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
                                        std::hypot(spec.diameter_m, spec.thickness_m) + 4 * rmax);
     disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
   }
+  // Loose spheres of the crop carry no load and would only ring against the platens.
+  disc = largest_bonded_component(disc, spec.material.interaction_ratio);
   if (disc.size() < 4)
     throw InputError(spec.disc_file.value_or("brazilian spec"), "brazilian.diameter_mm",
                      num(spec.diameter_m * 1e3), "a disc of at least 4 spheres");
@@ -328,7 +330,9 @@ class Evaluator {
     BrazilianSpec s = c_.specimen;
     s.material.normal_cohesion_Pa = sigma_c;
     s.material.shear_cohesion_Pa = c_.shear_to_normal_cohesion * sigma_c;
-    s.packing_seed = c_.seed + static_cast<std::uint64_t>(k);
+    // One reusable packing (generating one costs far more than a specimen test); the
+    // specimens are independent crops of it (position and orientation from seed + k).
+    s.packing_seed = c_.seed;
     s.orientation_seed = c_.seed + static_cast<std::uint64_t>(k);
     return s;
   }

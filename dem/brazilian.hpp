@@ -84,7 +84,7 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool progress = false);
 struct BrazilianCalibrationSpec {
   BrazilianSpec specimen;                 ///< material holds the starting σ_c, τ_c
   double target_tensile_strength_Pa = 0;  ///< measured σ_t
-  int specimens = 3;  ///< specimen k uses packing seed seed + k, orientation seed seed + k
+  int specimens = 3;  ///< specimen k: crop seed + k of the packing of seed `seed`
   std::uint64_t seed = 1;
   double shear_to_normal_cohesion = 0.5;  ///< τ_c/σ_c held fixed
   double tolerance_rel = 0.02;            ///< |mean σ_t − target| <= tolerance_rel·target

@@ -15,6 +15,7 @@
 #include "common/progress.hpp"
 #include "common/version.hpp"
 #include "dem/fragments.hpp"
+#include "dem/neighbor_list.hpp"
 #include "dem/simulation.hpp"
 #include "dem/snapshot.hpp"
 
@@ -185,6 +186,30 @@ SnapshotFrame frame_of(const Simulation& sim, const std::vector<int>& id) {
 
 }  // namespace
 
+Packing largest_bonded_component(const Packing& p, double interaction_ratio) {
+  std::vector<Vec3> x;
+  x.reserve(p.size());
+  for (const auto& c : p.center_m) x.emplace_back(c[0], c[1], c[2]);
+  // find_pairs keeps d < factor·(R_i + R_j); bonds take d <= it: a relative 1e-12 more covers the
+  // equality case.
+  const auto pairs = find_pairs(x, p.radius_m, nullptr, interaction_ratio * (1 + 1e-12), 0.0);
+  std::vector<std::pair<int, int>> edges;
+  edges.reserve(pairs.size());
+  for (const auto& q : pairs) edges.emplace_back(q.i, q.j);
+  const std::vector<int> id = fragment_ids(p.size(), edges);
+  std::vector<std::size_t> count(fragment_count(id), 0);
+  for (int f : id) ++count[f];
+  const int keep = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
+  Packing out;
+  out.box_m = p.box_m;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (id[i] == keep) {
+      out.center_m.push_back(p.center_m[i]);
+      out.radius_m.push_back(p.radius_m[i]);
+    }
+  return out;
+}
+
 Packing tile_periodic(const Packing& p, int nx, int ny, int nz) {
   if (!p.box_m) throw std::invalid_argument("tile_periodic: the packing has no periodic box");
   if (nx < 1 || ny < 1 || nz < 1) throw std::invalid_argument("tile_periodic: counts must be >= 1");
@@ -229,6 +254,7 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
     Packing p = read_packing_csv(*spec.agglomerate.packing_file);
     if (p.size() == 0)
       throw InputError(*spec.agglomerate.packing_file, "the packing has no spheres");
+    p = largest_bonded_component(p, spec.material.interaction_ratio);
     a = rotated(to_agglomerate(p, 0), spec.orientation_seed);
     if (pair) b = rotated(to_agglomerate(p, 0), spec.orientation_seed ^ kSecondCropSeed);
   } else {
@@ -236,10 +262,15 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
     const double rmax = ag.sphere_radius_m * (1 + ag.r_rel_fuzz);
     const Packing src = source_packing(ag.sphere_radius_m, ag.r_rel_fuzz, ag.seed,
                                        ag.packing_cache_dir, ag.diameter_m + 4 * rmax);
-    a = to_agglomerate(crop_sphere(src, ag.diameter_m, spec.orientation_seed), ag.diameter_m);
+    const double g = spec.material.interaction_ratio;
+    a = to_agglomerate(
+        largest_bonded_component(crop_sphere(src, ag.diameter_m, spec.orientation_seed), g),
+        ag.diameter_m);
     if (pair)
-      b = to_agglomerate(crop_sphere(src, ag.diameter_m, spec.orientation_seed ^ kSecondCropSeed),
-                         ag.diameter_m);
+      b = to_agglomerate(
+          largest_bonded_component(
+              crop_sphere(src, ag.diameter_m, spec.orientation_seed ^ kSecondCropSeed), g),
+          ag.diameter_m);
   }
   if (a.x.size() < 2 || (pair && b.x.size() < 2))
     throw InputError(spec.agglomerate.packing_file.value_or("impact spec"),

@@ -99,6 +99,11 @@ struct ImpactScene {
 /// Builds the scene of SPEC (reads or generates the packing). InputError on bad input.
 ImpactScene build_impact_scene(const ImpactSpec& spec);
 
+/// The spheres of the largest connected component of the bond graph that create_bonds would
+/// build (d <= γ_int·(R_i + R_j), MODEL §1.4): a crop's loose surface spheres and rattlers would
+/// otherwise count as fragments of an unbroken agglomerate.
+Packing largest_bonded_component(const Packing& packing, double interaction_ratio);
+
 /// Runs one impact. Bad specs throw pulvis::InputError (nothing written); with OUT the files
 /// DIR/fragments.csv, DIR/summary.json, DIR/energy.csv, DIR/snapshots/ are written atomically.
 ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out = nullptr);

@@ -1,11 +1,85 @@
+// calibrate_breakage brazilian COAL.toml [--out DIR]: Brazilian-test calibration of the bond
+// tensile strength (MODEL.md §1.10).
+#include "dem/brazilian.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
 #include "apps/calibrate_breakage/commands.hpp"
 #include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "dem/scene_config.hpp"
 
 namespace pulvis::apps {
+namespace {
+struct BrazilianArgs {
+  std::string coal;
+  std::string out;
+  std::string packing_cache;
+  bool fast = false;
+  bool no_snapshots = false;
+  bool quiet = false;
+  int threads = 0;
+};
+}  // namespace
+
 void register_brazilian(CLI::App& app, Action& run) {
-  auto* sub = app.add_subcommand("brazilian", "(not yet implemented)");
-  sub->callback([&run] {
-    run = [] () -> int { throw RuntimeError("calibrate_breakage brazilian is not implemented yet"); };
+  auto args = std::make_shared<BrazilianArgs>();
+  auto* sub = app.add_subcommand(
+      "brazilian", "Calibrate normal_cohesion_Pa so the simulated Brazilian strength matches");
+  sub->add_option("coal", args->coal, "coal file (data/coal/*.toml) with optional [brazilian]")
+      ->required();
+  sub->add_option("--out", args->out, "output directory (default: COAL-STEM_brazilian)");
+  sub->add_option("--packing-cache", args->packing_cache,
+                  "cache directory of generated source packings (default: "
+                  "[brazilian] packing_cache_dir, else $PULVIS_PACKING_CACHE, else none)");
+  sub->add_flag("--fast", args->fast, "preset \"fast\" (small discs, 2 specimens; demos)");
+  sub->add_option("--threads", args->threads, "threads per specimen (overrides [run] threads)");
+  sub->add_flag("--no-snapshots", args->no_snapshots, "no crack-pattern snapshots");
+  sub->add_flag("--quiet", args->quiet, "no progress lines");
+  sub->callback([&run, args] {
+    run = [args]() -> int {
+      const TomlDoc doc = load_toml(args->coal);
+      dem::BrazilianCalibrationSpec spec =
+          dem::read_brazilian_config(doc, args->fast ? "fast" : "");
+      if (args->threads < 0)
+        throw InputError("command line", "--threads", std::to_string(args->threads), ">= 1");
+      if (args->threads > 0) spec.specimen.threads = args->threads;
+      if (!args->packing_cache.empty())
+        spec.specimen.packing_cache_dir = args->packing_cache;
+      else if (spec.specimen.packing_cache_dir.empty())
+        if (const char* env = std::getenv("PULVIS_PACKING_CACHE"))
+          spec.specimen.packing_cache_dir = env;
+      dem::BrazilianCalibrationOutputs out;
+      out.dir = args->out.empty() ? std::filesystem::path(args->coal).stem().string() + "_brazilian"
+                                  : args->out;
+      out.snapshots = !args->no_snapshots;
+      out.progress = !args->quiet;
+      const dem::BrazilianCalibrationResult r = dem::calibrate_brazilian(spec, &out);
+      std::printf(
+          "brazilian: target sigma_t = %.4g MPa (measured), simulated %.4g +- %.2g MPa "
+          "(mean +- std over %d specimens)\n",
+          r.target_tensile_strength_Pa * 1e-6, r.simulated_tensile_strength_Pa * 1e-6,
+          r.simulated_std_Pa * 1e-6, spec.specimens);
+      std::printf(
+          "  calibrated normal_cohesion_Pa = %.4g MPa +- %.2g MPa, shear_cohesion_Pa = "
+          "%.4g MPa (ratio %.3g)\n",
+          r.normal_cohesion_Pa * 1e-6, r.normal_cohesion_uncertainty_Pa * 1e-6,
+          r.shear_cohesion_Pa * 1e-6, spec.shear_to_normal_cohesion);
+      std::printf(
+          "  disc %.3g mm x %.3g mm (%d spheres), platen speed %.3g m/s, quasi-static "
+          "change at half speed %.2g %%\n",
+          spec.specimen.diameter_m * 1e3, spec.specimen.thickness_m * 1e3,
+          r.final_evaluation.specimens.empty() ? 0 : r.final_evaluation.specimens[0].spheres,
+          spec.specimen.platen_speed_m_s, 100 * r.quasi_static_change_rel);
+      std::printf("  %d Brent iterations, %d evaluations, %.1f s wall\n", r.iterations,
+                  r.evaluations, r.wall_s);
+      std::printf("  wrote %s/{calibration.json,brazilian.csv,material.toml%s}\n", out.dir.c_str(),
+                  out.snapshots ? ",snapshots/" : "");
+      return 0;
+    };
   });
 }
 }  // namespace pulvis::apps
