@@ -271,7 +271,7 @@ Packing quick_dense_packing(std::size_t n_spheres, double radius_m, std::uint64_
 
 BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_(spec) {
   validate(spec_);
-  const std::string src = spec_.packing_file.value_or("bed spec");
+  const std::string src = spec_.config_file.empty() ? "bed spec" : spec_.config_file;
   if (source.size() == 0) throw InputError(src, "the source packing has no spheres");
   const std::size_t nclass = spec_.feed.size();
   const std::vector<int> count = allocate_parents(spec_.feed, spec_.agglomerates);

@@ -74,6 +74,8 @@ struct BedSpec {
   std::uint64_t seed = 1;  ///< placement, class draws and crop orientations
   int servo_every = 10;    ///< steps between stress evaluations (servo and stress power)
   int samples = 200;       ///< time-series rows over the loading stage
+  /// The config the spec came from (named in InputError messages; "" = "bed spec").
+  std::string config_file;
 };
 
 /// Rejects inconsistent specs with pulvis::InputError (SOURCE names the file, keys are the

@@ -101,6 +101,7 @@ BedSpec read_bed_config(const TomlDoc& doc) {
     s.servo_every = read_int(*r, "servo_every", s.servo_every, 1, 100000);
     s.samples = read_int(*r, "samples", s.samples, 2, 1000000);
   }
+  s.config_file = doc.file;
   validate(s, doc.file);  // cross-field checks with the same dotted keys
   return s;
 }

@@ -37,9 +37,8 @@ TOML
 {
   echo "# box_m = 0.002,0.002,0.002"
   echo "x_m,y_m,z_m,radius_m"
-  for i in 0 1 2 3 4 5 6 7 8 9; do for j in 0 1 2 3 4 5 6 7 8 9; do for k in 0 1 2 3 4 5 6 7 8 9; do
-    echo "$(echo "scale=6; (2*$i+1)/10000" | bc),$(echo "scale=6; (2*$j+1)/10000" | bc),$(echo "scale=6; (2*$k+1)/10000" | bc),0.0001"
-  done; done; done
+  awk 'BEGIN { for (i = 0; i < 10; i++) for (j = 0; j < 10; j++) for (k = 0; k < 10; k++)
+    printf "%.6e,%.6e,%.6e,0.0001\n", (2*i+1)*1e-4, (2*j+1)*1e-4, (2*k+1)*1e-4 }'
 } > "$WORK/pack.csv"
 
 expect2() {  # name, config text, expected substring of stderr
