@@ -95,8 +95,9 @@ double splitting_tensile_strength_Pa(double peak_force_N, double diameter_m, dou
 }
 
 double quasi_static_platen_speed_m_s(double tensile_strength_Pa, const Material& m) {
-  // t_peak = 3·(σ_t/E)·D / (2v) = 50·D/sqrt(E/ρ)  =>  v = 0.03·σ_t / sqrt(E·ρ).
-  return 0.03 * tensile_strength_Pa / std::sqrt(m.young_Pa * m.density_kg_m3);
+  // t_peak = 3·(σ_t/E)·D / (2v) = 100·D/sqrt(E/ρ)  =>  v = 0.015·σ_t / sqrt(E·ρ) (50 transits
+  // failed the half-speed check by 14 % on the Shangwan coal).
+  return 0.015 * tensile_strength_Pa / std::sqrt(m.young_Pa * m.density_kg_m3);
 }
 
 void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& preset) {

@@ -19,8 +19,8 @@ namespace pulvis::dem {
 double splitting_tensile_strength_Pa(double peak_force_N, double diameter_m, double thickness_m);
 
 /// A platen speed slow enough for quasi-static loading: the time to the peak (closure about
-/// 3·σ_t/E·D, closing at twice the speed) spans about 50 P-wave transits D/sqrt(E/ρ), i.e.
-/// v = 0.03·σ_t/sqrt(E·ρ). The calibration checks it by halving the speed.
+/// 3·σ_t/E·D, closing at twice the speed) spans about 100 P-wave transits D/sqrt(E/ρ), i.e.
+/// v = 0.015·σ_t/sqrt(E·ρ). The calibration checks it by halving the speed.
 double quasi_static_platen_speed_m_s(double tensile_strength_Pa, const Material& m);
 
 /// One specimen test. The disc axis is z; the platens are planes normal to y closing along y.

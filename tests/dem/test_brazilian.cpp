@@ -60,7 +60,8 @@ BrazilianSpec fcc_disc_spec(const std::string& name) {
   s.diameter_m = 16 * s.sphere_radius_m;  // 8 spheres across
   s.thickness_m = 6 * s.sphere_radius_m;
   s.disc_file = lattice_disc_csv(name, s.diameter_m, s.thickness_m, s.sphere_radius_m, true);
-  s.platen_speed_m_s = quasi_static_platen_speed_m_s(1e6, s.material);
+  // About 50 wave transits to the peak: quasi-static within the 15 % checked below.
+  s.platen_speed_m_s = 0.03 * 1e6 / std::sqrt(s.material.young_Pa * s.material.density_kg_m3);
   // The lattice fails at about 0.5 % closure per MPa of σ_c: room for σ_c up to ~6 MPa.
   s.max_closure_rel = 0.05;
   return s;

@@ -142,8 +142,8 @@ TEST_CASE("brazilian config: coal file, presets and bad input", "[scene_config][
   CHECK(c.specimen.diameter_m == Approx(20 * 200e-6));  // 20 spheres of 100 µm radius across
   CHECK(c.specimen.thickness_m == Approx(4 * 200e-6));
   CHECK(c.specimen.damping == 0.2);
-  // Default speed v = 0.03·σ_t/sqrt(E·ρ) (quasi_static_platen_speed_m_s).
-  CHECK(c.specimen.platen_speed_m_s == Approx(0.03 * 2.1e6 / std::sqrt(23.87e9 * 1429.0)));
+  // Default speed from quasi_static_platen_speed_m_s (v = 0.015·σ_t/sqrt(E·ρ)).
+  CHECK(c.specimen.platen_speed_m_s == Approx(0.015 * 2.1e6 / std::sqrt(23.87e9 * 1429.0)));
   const auto fast = read_brazilian_config(load_toml(coal), "fast");
   CHECK(fast.specimen.diameter_m == Approx(12 * 200e-6));
   CHECK(fast.specimens == 2);
