@@ -10,7 +10,9 @@ if ! command -v mpirun >/dev/null 2>&1; then
   echo "campaign_mpi: SKIPPED (no mpirun on PATH)"
   exit 0
 fi
-if ! ldd "$cb" 2>/dev/null | grep -q libmpi; then
+# Not `ldd | grep -q`: under pipefail, grep -q closing the pipe early can fail ldd (SIGPIPE) and
+# turn a real run into a silent skip.
+if ! ldd "$cb" 2>/dev/null | grep libmpi >/dev/null; then
   echo "campaign_mpi: SKIPPED (calibrate_breakage was built without MPI)"
   exit 0
 fi
