@@ -1,3 +1,4 @@
+#include "common/json.hpp"
 #include "dem/bed.hpp"
 
 #include <algorithm>
@@ -32,38 +33,6 @@ std::string num(double v) {
   s.precision(10);
   s << v;
   return s.str();
-}
-
-std::string json_string(const std::string& in) {
-  std::string o = "\"";
-  for (char c : in) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      case '\r':
-        o += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
 }
 
 std::string json_num(double v) {

@@ -1,3 +1,4 @@
+#include "common/json.hpp"
 #include "dem/brazilian.hpp"
 
 #include <gsl/gsl_errno.h>
@@ -251,38 +252,6 @@ void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
 }
 
 namespace {
-
-std::string json_string(const std::string& in) {
-  std::string o = "\"";
-  for (char c : in) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      case '\r':
-        o += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
-}
 
 std::string full(double v) {
   std::ostringstream s;

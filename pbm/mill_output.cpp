@@ -1,3 +1,4 @@
+#include "common/json.hpp"
 #include "pbm/mill_output.hpp"
 
 #include <unistd.h>
@@ -35,38 +36,6 @@ std::string um_or_na(const std::optional<double>& x_m, int width) {
   else
     s << std::setw(width) << "n/a";
   return s.str();
-}
-
-std::string json_escape(const std::string& in) {
-  std::string out;
-  for (unsigned char ch : in) {
-    switch (ch) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (ch < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", ch);
-          out += buf;
-        } else {
-          out += static_cast<char>(ch);
-        }
-    }
-  }
-  return out;
 }
 
 std::vector<double> to_std(const Eigen::VectorXd& v) {
