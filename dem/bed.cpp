@@ -1,4 +1,5 @@
 #include "common/json.hpp"
+#include "dem/time_step.hpp"
 #include "dem/bed.hpp"
 
 #include <algorithm>
@@ -433,12 +434,7 @@ BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_
   }
   sim_->set_damping(spec_.damping);
   sim_->set_threads(spec_.threads);
-  const double dt = spec_.dt_safety * sim_->critical_time_step();
-  if (!(dt < sim_->stability_limit()))
-    throw InputError(src, "run.dt_safety", num(spec_.dt_safety),
-                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
-                         num(sim_->stability_limit()) + " s (MODEL.md 1.6)");
-  sim_->set_time_step(dt);
+  set_time_step_from_safety(*sim_, spec_.dt_safety, src);
 }
 
 double BedSimulation::solid_fraction() const {

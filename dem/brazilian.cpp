@@ -1,4 +1,5 @@
 #include "common/json.hpp"
+#include "dem/time_step.hpp"
 #include "dem/brazilian.hpp"
 
 #include <gsl/gsl_errno.h>
@@ -168,12 +169,8 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
   r.bonds_initial = static_cast<long>(sim.create_bonds());
   sim.set_damping(spec.damping);
   sim.set_threads(spec.threads);
-  const double dt = spec.dt_safety * sim.critical_time_step();
-  if (!(dt < sim.stability_limit()))
-    throw InputError("brazilian spec", "run.dt_safety", num(spec.dt_safety),
-                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
-                         num(sim.stability_limit()) + " s (MODEL.md 1.6)");
-  sim.set_time_step(dt);
+  set_time_step_from_safety(sim, spec.dt_safety, "brazilian spec");
+  const double dt = sim.time_step();
   r.start_frame = frame_of(sim);
 
   // ---- load: record the force-closure curve, stop after the peak (MODEL §1.10) ----

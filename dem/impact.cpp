@@ -1,4 +1,5 @@
 #include "common/json.hpp"
+#include "dem/time_step.hpp"
 #include "dem/impact.hpp"
 
 #include <algorithm>
@@ -305,12 +306,8 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
       throw RuntimeError("impact: a bond joins the two agglomerates (gap too small)");
   sim.set_damping(spec.damping);
   sim.set_threads(spec.threads);
-  const double dt = spec.dt_safety * sim.critical_time_step();
-  if (!(dt < sim.stability_limit()))
-    throw InputError("impact spec", "run.dt_safety", num(spec.dt_safety),
-                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
-                         num(sim.stability_limit()) + " s (MODEL.md 1.6)");
-  sim.set_time_step(dt);
+  set_time_step_from_safety(sim, spec.dt_safety, "impact spec");
+  const double dt = sim.time_step();
 
   // ---- outputs (created only now: bad input has been rejected above) ----
   std::unique_ptr<SnapshotWriter> snaps;

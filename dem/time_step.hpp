@@ -1,0 +1,29 @@
+#pragma once
+// The time step of a scene from its safety factor (MODEL.md §1.6): dt = f_s·dt_P, refused with an
+// InputError on `run.dt_safety` when it is not below the stability limit of the stiffest pair.
+#include <sstream>
+#include <string>
+
+#include "common/error.hpp"
+#include "dem/simulation.hpp"
+
+namespace pulvis::dem {
+
+/// Sets SIM's step to DT_SAFETY·dt_P; SOURCE names the spec in the error ("impact spec", ...).
+inline void set_time_step_from_safety(Simulation& sim, double dt_safety, const std::string& source) {
+  const double dt = dt_safety * sim.critical_time_step();
+  if (!(dt < sim.stability_limit())) {
+    auto num = [](double v) {
+      std::ostringstream s;
+      s.precision(10);
+      s << v;
+      return s.str();
+    };
+    throw InputError(source, "run.dt_safety", num(dt_safety),
+                     "a smaller factor: dt = " + num(dt) + " s is not below the stability limit " +
+                         num(sim.stability_limit()) + " s (MODEL.md 1.6)");
+  }
+  sim.set_time_step(dt);
+}
+
+}  // namespace pulvis::dem
