@@ -10,6 +10,11 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 add_compile_options(-Wall -Wextra)
+# Rebuilds from other checkouts of the same sources are cheap with ccache (optional).
+find_program(PULVIS_CCACHE ccache)
+if(PULVIS_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${PULVIS_CCACHE})
+endif()
 
 # Dependencies: Debian 12 packages only (../shared/reference/BUILD.md).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
