@@ -13,6 +13,7 @@
 
 #include "dem/bond_law.hpp"
 #include "dem/contact_law.hpp"
+#include "dem/stability_limit.hpp"
 
 namespace pulvis::dem {
 namespace {
@@ -181,7 +182,10 @@ double Simulation::stability_limit() const {
   double k_max = normal_stiffness(E, r_max, E, r_max);  // stiffest sphere pair
   for (const auto& pl : planes_)
     k_max = std::max(k_max, normal_stiffness(E, r_max, pl.young_Pa, r_max));
-  return 2.0 * std::sqrt(m_min / k_max);
+  // The intact bonds' bending and twisting springs make a bonded packing far stiffer than one
+  // pair (dem/stability_limit.hpp).
+  return std::min(2.0 * std::sqrt(m_min / k_max),
+                  bonded_stability_limit(p_, bonds_, mat_, planes_));
 }
 
 void Simulation::set_time_step(double dt_s) {

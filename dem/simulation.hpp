@@ -95,7 +95,9 @@ class Simulation {
   // ---- time step (MODEL §1.6) ----
   /// Δt_P = min_i R_i·sqrt(ρ_i/E).
   double critical_time_step() const;
-  /// 2·sqrt(m_min/K_max) with K_max the stiffest possible pair or plane contact.
+  /// The smaller of 2·sqrt(m_min/K_max) (K_max the stiffest possible pair or plane contact) and,
+  /// once bonds exist, the bound on the stable step of the intact bonds with their moments
+  /// (bonded_stability_limit, dem/stability_limit.hpp): ~0.6·Δt_P for a dense packing.
   double stability_limit() const;
   /// Throws std::invalid_argument (with both numbers) if dt <= 0 or dt >= stability_limit().
   void set_time_step(double dt_s);
