@@ -79,7 +79,10 @@ Agglomerate to_agglomerate(const Packing& p, double nominal_diameter_m) {
     a.r.push_back(p.radius_m[i]);
     rmax = std::max(rmax, a.x.back().norm());
   }
-  a.diameter_m = nominal_diameter_m > 0 ? nominal_diameter_m : 2 * rmax;
+  // A single sphere has no spread of centres: its size is its own diameter.
+  a.diameter_m = nominal_diameter_m > 0 ? nominal_diameter_m
+                 : p.size() == 1        ? 2 * p.radius_m[0]
+                                        : 2 * rmax;
   return a;
 }
 
@@ -242,10 +245,10 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
               crop_sphere(src, ag.diameter_m, spec.orientation_seed ^ kSecondCropSeed), g),
           ag.diameter_m);
   }
-  if (a.x.size() < 2 || (pair && b.x.size() < 2))
+  if (a.x.empty() || (pair && b.x.empty()))
     throw InputError(spec.agglomerate.packing_file.value_or("impact spec"),
                      "agglomerate.diameter_mm", num(a.diameter_m * 1e3),
-                     "an agglomerate of at least 2 spheres");
+                     "an agglomerate of at least 1 sphere");
   double rmax = 0;
   for (double r : a.r) rmax = std::max(rmax, r);
   for (double r : b.r) rmax = std::max(rmax, r);
@@ -432,6 +435,11 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   r.particle_steps_per_s = r.wall_s > 0 ? static_cast<double>(n) * steps / r.wall_s : 0;
   r.energy_balance_error = sim.energy().balance_error();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Particles& p = sim.particles();
+    r.max_sphere_speed_m_s = std::max(r.max_sphere_speed_m_s, p.v[i].norm());
+    r.momentum_kg_m_s += p.mass[i] * p.v[i];
+  }
 
   if (out && !out->dir.empty()) {
     record();
@@ -482,6 +490,7 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
         << "  \"packing_seed\": " << spec.agglomerate.seed << ",\n"
         << "  \"orientation_seed\": " << spec.orientation_seed << ",\n"
         << "  \"energy_balance_error\": " << num(r.energy_balance_error) << ",\n"
+        << "  \"max_sphere_speed_m_s\": " << num(r.max_sphere_speed_m_s) << ",\n"
         << "  \"wall_s\": " << num(r.wall_s) << ",\n"
         << "  \"particle_steps_per_s\": " << num(r.particle_steps_per_s) << ",\n"
         << "  \"config\": " << json_string(out->config_text) << "\n"

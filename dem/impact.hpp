@@ -65,6 +65,10 @@ struct ImpactResult {
   double parent_mass_kg = 0, diameter_m = 0, x_res_m = 0;
   int spheres = 0;                  ///< spheres of one parent
   std::vector<Fragment> fragments;  ///< sorted by mass, descending
+  /// At the end of the run: the fastest sphere's speed [m/s] and the total momentum [kg·m/s]
+  /// (an instability shows as a sphere far faster than energy conservation allows).
+  double max_sphere_speed_m_s = 0;
+  Vec3 momentum_kg_m_s = Vec3::Zero();
 };
 
 struct ImpactOutputs {
