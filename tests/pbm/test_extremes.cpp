@@ -114,6 +114,23 @@ TEST_CASE("extremes: sharpness-50 classifier in a 150-class vertical spindle mil
   for (Eigen::Index i = 0; i < 150; ++i)
     if (s.grid.mean_m_of(static_cast<std::size_t>(i)) > 1.5 * 75e-6)
       CHECK(st.circuit.product[i] <= 1e-12);
+  // Against the ideal cut computed another way: a table classifier stepping from 0 to 1 within
+  // 0.1 % of x_cut. The two differ only where the Plitt curve is not yet 0 or 1 at a class's
+  // mean size (dev = 9.2e-4 in the class just below the cut); to first order that moves at most
+  // dev times the classifier feed Q·(1 + L) between product and rejects (measured 7.9e-4 kg/s
+  // against the bound 1.1e-2 kg/s).
+  Classifier step{Classifier::Model::table, 75e-6, 1.0};
+  step.table_size_m = {75e-6 / 1.001, 75e-6 * 1.001};
+  step.table_returned = {0.0, 1.0};
+  const VerticalSpindleMill ideal{mill.throughput_kg_s, mill.holdup_kg, mill.zone_model,
+                                  mill.n_mixers, step};
+  const VsmSteady si = solve_vsm_steady(s.S, s.b, s.grid, ideal, feed, o);
+  const double dev = (c - grade_efficiency(step, s.grid)).cwiseAbs().maxCoeff();
+  INFO("max |c_plitt - c_step| " << dev << ", circulating load " << st.recirculation_ratio);
+  CHECK(dev > 0);
+  CHECK(dev < 1e-3);
+  CHECK((st.circuit.product - si.circuit.product).cwiseAbs().maxCoeff() <=
+        dev * 10.0 * (1 + st.recirculation_ratio));
   const VsmDynamic d = simulate_vsm_startup(s.S, s.b, s.grid, mill, feed, {10.0, 1e5}, o);
   CHECK((d.product_kg_s.back() - st.circuit.product).cwiseAbs().maxCoeff() < 1e-6);
 }
