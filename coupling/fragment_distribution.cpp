@@ -1,10 +1,7 @@
 #include "coupling/fragment_distribution.hpp"
 
-#include <gsl/gsl_blas.h>
 #include <gsl/gsl_errno.h>
-#include <gsl/gsl_matrix.h>
-#include <gsl/gsl_multifit_nlinear.h>
-#include <gsl/gsl_vector.h>
+#include <gsl/gsl_min.h>
 
 #include <algorithm>
 #include <cmath>
@@ -35,23 +32,29 @@ struct JkData {
   const std::vector<double>* t10;
 };
 
-int jk_f(const gsl_vector* p, void* data, gsl_vector* r) {
-  const auto* d = static_cast<const JkData*>(data);
-  const double A = gsl_vector_get(p, 0), b = gsl_vector_get(p, 1);
-  for (std::size_t k = 0; k < d->E->size(); ++k)
-    gsl_vector_set(r, k, jk_t10(A, b, (*d->E)[k]) - (*d->t10)[k]);
-  return GSL_SUCCESS;
+// For a fixed b the model t10 = A g(E), g = 1 - e^{-bE}, is linear in A: the least-squares A is
+// sum(t g) / sum(g^2), clamped to the bound [0, 1] (SSR is a parabola in A, so the clamped value
+// is the constrained optimum).
+double jk_profile_A(double b, const JkData& d) {
+  double tg = 0, gg = 0;
+  for (std::size_t k = 0; k < d.E->size(); ++k) {
+    const double g = -std::expm1(-b * (*d.E)[k]);
+    tg += (*d.t10)[k] * g;
+    gg += g * g;
+  }
+  return gg > 0 ? std::clamp(tg / gg, 0.0, 1.0) : 0.0;
 }
 
-int jk_df(const gsl_vector* p, void* data, gsl_matrix* J) {
-  const auto* d = static_cast<const JkData*>(data);
-  const double A = gsl_vector_get(p, 0), b = gsl_vector_get(p, 1);
-  for (std::size_t k = 0; k < d->E->size(); ++k) {
-    const double E = (*d->E)[k], e = std::exp(-b * E);
-    gsl_matrix_set(J, k, 0, 1 - e);      // d t10 / dA
-    gsl_matrix_set(J, k, 1, A * E * e);  // d t10 / db
+// Profile SSR as a function of u = ln b (gsl_function signature).
+double jk_profile_ssr(double u, void* data) {
+  const auto& d = *static_cast<const JkData*>(data);
+  const double b = std::exp(u), A = jk_profile_A(b, d);
+  double ssr = 0;
+  for (std::size_t k = 0; k < d.E->size(); ++k) {
+    const double r = jk_t10(A, b, (*d.E)[k]) - (*d.t10)[k];
+    ssr += r * r;
   }
-  return GSL_SUCCESS;
+  return ssr;
 }
 
 void check_grid(const pbm::SizeGrid& grid) {
@@ -162,73 +165,87 @@ JkFit fit_jk(const std::vector<double>& E, const std::vector<double>& t10) {
   gsl_quiet();
   if (E.size() != t10.size() || E.size() < 2)
     throw std::invalid_argument("fit_jk: need at least 2 (E, t10) points of equal count");
-  double t_max = 0;
+  double t_max = 0, E_min = std::numeric_limits<double>::infinity(), E_max = 0;
   for (std::size_t k = 0; k < E.size(); ++k) {
     if (!(E[k] > 0) || !(t10[k] >= 0 && t10[k] <= 1))
       throw std::invalid_argument("fit_jk: need E > 0 and t10 in [0, 1]");
     t_max = std::max(t_max, t10[k]);
+    E_min = std::min(E_min, E[k]);
+    E_max = std::max(E_max, E[k]);
   }
   if (!(t_max > 0)) throw std::invalid_argument("fit_jk: every t10 is 0");
   // Two parameters need at least two distinct energies (one energy fixes only A (1 - e^-bE)).
   if (std::all_of(E.begin(), E.end(), [&](double e) { return same(e, E.front()); }))
     throw std::invalid_argument(
         "fit_jk: the broken impacts are all at one energy; A and b need two");
-  // Start: A a little above the largest t10, b from the median of -ln(1 - t10/A)/E.
-  const double A0 = std::min(1.0, 1.2 * t_max);
-  std::vector<double> bs;
-  for (std::size_t k = 0; k < E.size(); ++k)
-    if (t10[k] > 0) bs.push_back(-std::log1p(-t10[k] / A0) / E[k]);
-  std::nth_element(bs.begin(), bs.begin() + bs.size() / 2, bs.end());
-  const double b0 = bs[bs.size() / 2];
 
-  const std::size_t n = E.size(), p = 2;
+  // Bounded least squares, A in [0, 1], b > 0, by profiling: for a fixed b the model is linear in
+  // A, so the best A is the clamped linear least-squares value and SSR(b) is one-dimensional.
+  // It is minimised over u = ln b, first on a grid wide enough that b E spans 1e-3 .. 1e3 over the
+  // data (beyond it t10 is linear in E or flat, where b trades off against A), then by Brent.
   JkData data{&E, &t10};
-  gsl_multifit_nlinear_fdf fdf;
-  fdf.f = jk_f;
-  fdf.df = jk_df;
-  fdf.fvv = nullptr;
-  fdf.n = n;
-  fdf.p = p;
-  fdf.params = &data;
-  gsl_multifit_nlinear_parameters params = gsl_multifit_nlinear_default_parameters();
-  gsl_multifit_nlinear_workspace* w =
-      gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &params, n, p);
-  gsl_vector* x0 = gsl_vector_alloc(p);
-  gsl_matrix* covar = gsl_matrix_alloc(p, p);
-  if (!w || !x0 || !covar) throw RuntimeError("fit_jk: GSL allocation failed");
-  gsl_vector_set(x0, 0, A0);
-  gsl_vector_set(x0, 1, b0);
-  int status = gsl_multifit_nlinear_init(x0, &fdf, w);
-  int info = 0;
-  if (status == GSL_SUCCESS)
-    status = gsl_multifit_nlinear_driver(500, 1e-12, 1e-12, 1e-12, nullptr, nullptr, &info, w);
-  JkFit fit;
-  fit.points = n;
-  if (status == GSL_SUCCESS) {
-    const gsl_vector* x = gsl_multifit_nlinear_position(w);
-    fit.A = gsl_vector_get(x, 0);
-    fit.b_per_kWh_per_t = gsl_vector_get(x, 1);
-    const gsl_vector* r = gsl_multifit_nlinear_residual(w);
-    double ssr = 0;
-    gsl_blas_ddot(r, r, &ssr);
-    fit.rmse = std::sqrt(ssr / n);
-    status = gsl_multifit_nlinear_covar(gsl_multifit_nlinear_jac(w), 0.0, covar);
-    if (status == GSL_SUCCESS) {
-      if (n > p) {
-        const double s2 = ssr / (n - p);
-        fit.A_se = std::sqrt(s2 * gsl_matrix_get(covar, 0, 0));
-        fit.b_se = std::sqrt(s2 * gsl_matrix_get(covar, 1, 1));
-      } else {
-        fit.A_se = fit.b_se = std::numeric_limits<double>::quiet_NaN();
-      }
-    }
+  const double u_lo = std::log(1e-3 / E_max), u_hi = std::log(1e3 / E_min);
+  const int n_grid = 241;
+  std::vector<double> u_grid(n_grid), ssr_grid(n_grid);
+  for (int k = 0; k < n_grid; ++k) {
+    u_grid[k] = u_lo + (u_hi - u_lo) * k / (n_grid - 1);
+    ssr_grid[k] = jk_profile_ssr(u_grid[k], &data);
   }
-  gsl_matrix_free(covar);
-  gsl_vector_free(x0);
-  gsl_multifit_nlinear_free(w);
-  if (status != GSL_SUCCESS)
-    throw RuntimeError(std::string("fit_jk: GSL nonlinear least squares failed: ") +
-                       gsl_strerror(status));
+  const int k_best =
+      static_cast<int>(std::min_element(ssr_grid.begin(), ssr_grid.end()) - ssr_grid.begin());
+  double u_best = u_grid[k_best];
+  // Brent needs a strict bracket; a flat profile (t10 constant over the data) keeps the grid value.
+  if (k_best > 0 && k_best + 1 < n_grid && ssr_grid[k_best] < ssr_grid[k_best - 1] &&
+      ssr_grid[k_best] < ssr_grid[k_best + 1]) {
+    gsl_function fn{&jk_profile_ssr, &data};
+    gsl_min_fminimizer* m = gsl_min_fminimizer_alloc(gsl_min_fminimizer_brent);
+    if (!m) throw RuntimeError("fit_jk: GSL allocation failed");
+    int status = gsl_min_fminimizer_set_with_values(m, &fn, u_best, ssr_grid[k_best],
+                                                    u_grid[k_best - 1], ssr_grid[k_best - 1],
+                                                    u_grid[k_best + 1], ssr_grid[k_best + 1]);
+    for (int it = 0; status == GSL_SUCCESS && it < 200; ++it) {
+      status = gsl_min_fminimizer_iterate(m);
+      if (status != GSL_SUCCESS) break;
+      status = gsl_min_test_interval(gsl_min_fminimizer_x_lower(m),
+                                     gsl_min_fminimizer_x_upper(m), 1e-12, 0.0);
+      if (status == GSL_SUCCESS) break;  // converged
+      if (status == GSL_CONTINUE) status = GSL_SUCCESS;
+    }
+    if (status == GSL_SUCCESS) u_best = gsl_min_fminimizer_x_minimum(m);
+    gsl_min_fminimizer_free(m);
+    if (status != GSL_SUCCESS)
+      throw RuntimeError(std::string("fit_jk: GSL Brent minimisation failed: ") +
+                         gsl_strerror(status));
+  }
+  JkFit fit;
+  fit.points = E.size();
+  fit.b_per_kWh_per_t = std::exp(u_best);
+  fit.A = jk_profile_A(fit.b_per_kWh_per_t, data);
+  const double ssr = jk_profile_ssr(u_best, &data);
+  const std::size_t n = E.size(), p = 2;
+  fit.rmse = std::sqrt(ssr / n);
+  // Standard errors: the Gauss-Newton covariance SSR/(N - 2) (J^T J)^-1 at the bounded optimum,
+  // J = d t10 / d(A, b). At A = 1 (the bound active) this is the local sensitivity, not a
+  // two-sided interval: the true A cannot exceed 1.
+  if (n > p) {
+    double jaa = 0, jab = 0, jbb = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double e = std::exp(-fit.b_per_kWh_per_t * E[k]);
+      const double dA = 1 - e, db = fit.A * E[k] * e;
+      jaa += dA * dA;
+      jab += dA * db;
+      jbb += db * db;
+    }
+    const double det = jaa * jbb - jab * jab, s2 = ssr / (n - p);
+    if (det > 0) {
+      fit.A_se = std::sqrt(s2 * jbb / det);
+      fit.b_se = std::sqrt(s2 * jaa / det);
+    } else {  // b not identified (t10 flat or linear over the data)
+      fit.A_se = fit.b_se = std::numeric_limits<double>::infinity();
+    }
+  } else {
+    fit.A_se = fit.b_se = std::numeric_limits<double>::quiet_NaN();
+  }
   if (!std::isfinite(fit.A) || !std::isfinite(fit.b_per_kWh_per_t))
     throw RuntimeError("fit_jk: non-finite parameters");
   return fit;

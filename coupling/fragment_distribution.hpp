@@ -66,10 +66,12 @@ struct JkFit {
   double rmse = 0;            ///< residual RMS of t10
   std::size_t points = 0;
 };
-/// Nonlinear least squares (GSL gsl_multifit_nlinear, trust region LM) of t10(E) to the points;
-/// SEs from the covariance (J^T J)^-1 times the residual variance SSR/(N - 2). Throws
-/// std::invalid_argument for fewer than 2 points, a single energy or no positive t10, RuntimeError
-/// if GSL fails.
+/// Least squares of t10(E) to the points with A in [0, 1] and b > 0 (a fragment mass fraction
+/// cannot exceed 1): profiled over b, since for fixed b the best A is the clamped linear
+/// least-squares value; ln b from a wide grid refined by GSL Brent. SEs from the Gauss-Newton
+/// covariance (J^T J)^-1 times SSR/(N - 2) at the bounded optimum (at A = 1 a local sensitivity;
+/// infinite if b is not identified). Throws std::invalid_argument for fewer than 2 points, a
+/// single energy or no positive t10, RuntimeError if GSL fails.
 JkFit fit_jk(const std::vector<double>& E_kWh_per_t, const std::vector<double>& t10);
 /// The same over the broken impacts (E_cs = W_m / 3600, t10 as reported).
 JkFit fit_jk(const std::vector<ImpactOutcome>& outcomes);

@@ -1,6 +1,8 @@
 // t_n curves, the JKMRC t10(E) fit and the breakage matrix on a PBM grid, against hand values.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <vector>
 
@@ -106,6 +108,60 @@ TEST_CASE("The JK fit recovers A and b from t10(E) with small noise") {
   CHECK(fit.b_se > 0);
   CHECK_THROWS_AS(fit_jk(std::vector<double>{0.3, 0.3, 0.3}, std::vector<double>{0.1, 0.12, 0.11}),
                   std::invalid_argument);
+}
+
+TEST_CASE("The JK fit keeps A in [0, 1] when the data saturate near 1") {
+  // A fully shattered agglomerate has t10 -> 1: data from A = 1, b = 4 t/kWh with noise (clipped
+  // to [0, 1] as a measured fraction is) pull the unconstrained least-squares A above 1.
+  const double A = 1.0, b = 4.0;
+  const double sigma = 0.02;
+  auto data = [&](std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0.0, sigma);
+    std::pair<std::vector<double>, std::vector<double>> d;
+    for (int k = 1; k <= 16; ++k) {
+      d.first.push_back(0.08 * k);  // 0.08 .. 1.28 kWh/t: b E up to 5, deep into the plateau
+      d.second.push_back(std::clamp(jk_t10(A, b, d.first.back()) + noise(rng), 0.0, 1.0));
+    }
+    return d;
+  };
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const auto [E, t] = data(seed);
+    const auto fit = fit_jk(E, t);
+    INFO("seed " << seed << ": A = " << fit.A << " +- " << fit.A_se << ", b = "
+                 << fit.b_per_kWh_per_t << " +- " << fit.b_se);
+    CHECK(fit.A >= 0.0);
+    CHECK(fit.A <= 1.0);
+    CHECK(fit.b_per_kWh_per_t > 0);
+    // Recovered within the noise: A and b within 3 standard errors (the SE is floored at the
+    // noise level over sqrt(N) since at the bound A = 1 the covariance is a one-sided sensitivity).
+    CHECK(std::abs(fit.A - A) < 3 * std::max(fit.A_se, sigma / 4));
+    CHECK(std::abs(fit.b_per_kWh_per_t - b) < 3 * fit.b_se);
+    CHECK(fit.rmse < 2 * sigma);
+  }
+  // The bound is exercised: for the same data, the unconstrained least-squares optimum of A at
+  // fixed b (sum t g / sum g^2) exceeds 1 for at least one seed, and the fit returns exactly 1.
+  int above = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const auto [E, t] = data(seed);
+    const auto fit = fit_jk(E, t);
+    double tg = 0, gg = 0;
+    for (std::size_t k = 0; k < E.size(); ++k) {
+      const double g = 1 - std::exp(-fit.b_per_kWh_per_t * E[k]);
+      tg += t[k] * g;
+      gg += g * g;
+    }
+    if (tg / gg > 1) {
+      ++above;
+      CHECK(fit.A == 1.0);
+    }
+  }
+  CHECK(above > 0);
+  // All points at t10 = 1 (every impact shattered): A = 1 exactly, b at least large enough that
+  // the curve is flat over the data.
+  const auto flat = fit_jk(std::vector<double>{0.2, 0.5, 1.0}, std::vector<double>{1, 1, 1});
+  CHECK(flat.A == 1.0);
+  CHECK(flat.b_per_kWh_per_t * 0.2 > 5);
 }
 
 TEST_CASE("The t10 - t_n family interpolates between measured curves from the t10 = 0 anchor") {
