@@ -62,6 +62,8 @@ MillResult run_mill(const MillConfig& cfg, const Kernels& k) {
       r.outputs.push_back(
           {std::nullopt, normalised(s.circuit.product, "mill product"), s.circuit.product});
       r.scalars.push_back({"throughput_kg_s", cfg.vsm.throughput_kg_s});
+      // The steady product flow before normalising: equals throughput_kg_s by mass conservation.
+      r.scalars.push_back({"product_kg_s", s.circuit.product.sum()});
       r.scalars.push_back({"holdup_kg", cfg.vsm.holdup_kg});
       r.scalars.push_back({"zone_residence_time_s", s.tau_s});
       r.scalars.push_back({"recirculation_ratio", s.recirculation_ratio});

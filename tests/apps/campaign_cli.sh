@@ -2,7 +2,8 @@
 # calibrate_breakage campaign: bad input -> one line + exit code 2 and no folder; a campaign
 # stopped part way (--max-cases, as if killed) and resumed gives exactly the case files and
 # kernels of one uninterrupted run (also across thread counts); a changed config refuses to
-# resume into the old folder. Usage: campaign_cli.sh BIN_DIR SOURCE_DIR
+# resume into the old folder; the chain campaign -> kernels.h5 -> mill_pbm --kernels runs end to
+# end and its PSD conserves mass and is finer than the feed. Usage: campaign_cli.sh BIN_DIR SOURCE_DIR
 set -euo pipefail
 bin=$1 src=$2
 cb="$bin/calibrate_breakage"
@@ -89,4 +90,36 @@ set -e
 [ "$rc" -eq 2 ] || fail "changed config: exit code $rc, expected 2"
 grep -q "$tmp/full" "$tmp/changed.err" || fail "changed config: message does not name the folder"
 grep -q "different configuration" "$tmp/changed.err" || fail "changed config: unclear message"
+# The chain end to end: a tiny campaign that resolves t10 (ci_chain.toml, same material, seed and
+# spheres as ci_tiny, so the cached source packing above is reused) -> kernels.h5 -> mill_pbm
+# --kernels on the vertical spindle mill. Checked against physical invariants, not stored numbers:
+# the steady circuit conserves mass (product flow = feed flow) and its product is
+# finer than the feed at every feed sieve (breakage only moves mass to finer classes and the
+# classifier returns the coarse part to the table).
+"$cb" campaign "$src/data/campaigns/ci_chain.toml" -o "$tmp/chain" --packing-cache "$tmp/packings" \
+  --threads 2 --no-progress --no-plots >"$tmp/chain.out" 2>&1 || fail "chain campaign: $(cat "$tmp/chain.out")"
+[ -s "$tmp/chain/kernels.h5" ] || fail "chain campaign wrote no kernels.h5"
+"$bin/mill_pbm" "$src/data/mills/vertical_spindle.toml" --kernels "$tmp/chain/kernels.h5" \
+  --stressing "$src/data/campaigns/vertical_spindle_stressing.toml" --out "$tmp/chain_mill" \
+  >"$tmp/chain_mill.out" 2>&1 || fail "mill_pbm --kernels: $(cat "$tmp/chain_mill.out")"
+grep -q "campaign kernels" "$tmp/chain_mill.out" || fail "mill_pbm did not use the campaign kernels"
+psd="$tmp/chain_mill/psd.csv"
+[ -s "$psd" ] || fail "mill_pbm wrote no psd.csv"
+# Mass: the steady product flow (before the PSD is normalised) equals the fresh feed rate. The
+# circuit is a linear solve whose breakage columns sum to 1 within 1e-10 (check_breakage_matrix)
+# and the residence-time bisection closes to 1e-9 of tau, so 1e-6 relative is loose.
+json="$tmp/chain_mill/run.json"  # scalars to 15 digits (the console shows 6)
+q_in=$(sed -n 's/.*"throughput_kg_s": \([-0-9.eE+]*\).*/\1/p' "$json")
+q_out=$(sed -n 's/.*"product_kg_s": \([-0-9.eE+]*\).*/\1/p' "$json")
+[ -n "$q_in" ] && [ -n "$q_out" ] || fail "run.json has no throughput_kg_s / product_kg_s"
+awk -v a="$q_in" -v b="$q_out" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= 1e-6 * a) }' ||
+  fail "steady product $q_out kg/s differs from the feed $q_in kg/s"
+# Finer than the feed: at each feed sieve (the grid's upper sizes) the product passes at least as
+# much as the feed (to 1e-6), and strictly more at the feed's median sieve 1810 um.
+awk -F, 'FNR == NR { if ($1 ~ /^[0-9.]+$/) feed[$1] = $2 / 100; next }
+  $1 == "steady" { for (x in feed) if ($3 > 0.999 * x && $3 < 1.001 * x) {
+      m++; if ($6 < feed[x] - 1e-6) { printf "at %s um: product %g < feed %g\n", x, $6, feed[x]; bad = 1 }
+      if (x == 1810 && !($6 > feed[x] + 0.01)) { printf "at 1810 um: product %g, feed %g\n", $6, feed[x]; bad = 1 } } }
+  END { if (m < 10) { printf "only %d feed sieves matched\n", m; bad = 1 } exit bad }' \
+  "$src/data/psd/clara_vrm_feed.csv" "$psd" || fail "steady product is not finer than the feed"
 echo "campaign_cli: all checks passed"
