@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
@@ -124,12 +125,21 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
           << ' ' << w.high << '\n';
     }
   });
+  // One block per campaign size (blocks of sizes without a broken impact stay empty).
+  std::vector<bool> size_has_t10(c.grid.sizes_m.size(), false);
   write_file_atomically(tdat, [&](std::ostream& out) {
-    out << std::setprecision(10) << "# E_kWh_per_t t10 size_um (broken impacts)\n";
-    for (const auto& o : outcomes)
-      if (o.broken)
-        out << o.W_m_J_per_kg / kJ_per_kg_per_kWh_per_t << ' ' << o.t10 << ' ' << o.size_m * 1e6
-            << '\n';
+    out << std::setprecision(10)
+        << "# E_kWh_per_t t10 size_um (broken impacts, one block per size)\n";
+    for (std::size_t s = 0; s < c.grid.sizes_m.size(); ++s) {
+      if (s) out << "\n\n";
+      out << "# size " << c.grid.sizes_m[s] * 1e6 << " um\n";
+      for (const auto& o : outcomes)
+        if (o.broken && std::abs(o.size_m - c.grid.sizes_m[s]) <= 1e-9 * c.grid.sizes_m[s]) {
+          out << o.W_m_J_per_kg / kJ_per_kg_per_kWh_per_t << ' ' << o.t10 << ' '
+              << o.size_m * 1e6 << '\n';
+          size_has_t10[s] = true;
+        }
+    }
   });
   const fs::path pgp = plots / "plots.gp";
   const fs::path ppng = plots / "breakage_probability.png", tpng = plots / "t10_energy.png";
@@ -140,25 +150,41 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
     out << "f = " << f.f_mat_kg_per_J_m << "\nC = " << f.x_w_min_J_m_per_kg << '\n';
     out << "P(x, W) = (W > C/x) ? 1 - exp(-f*x*(W - C/x)) : 0\n";
     out << "set output " << quote(ppng) << '\n';
-    out << "set logscale x\nset xlabel 'W_m [J/kg]'\nset ylabel 'breakage probability'\n"
-           "set yrange [-0.05:1.05]\nset key left top\nset samples 400\n";
-    out << "set title 'P(x, W_m) = 1 - exp(-f_{Mat} x (W_m - W_{m,min})), points: DEM with 95% "
-           "Wilson intervals'\n";
+    out << "set logscale x\nset xlabel 'mass-specific impact energy W_m [J/kg]'\n"
+           "set ylabel 'breakage probability P [-]'\nset yrange [-0.05:1.05]\nset grid\n"
+           "set key right bottom box opaque\nset samples 400\n";
+    out << "set title 'P(x, W_m) = 1 - exp(-f_{Mat} x (W_m - W_{m,min})): f_{Mat} = "
+        << std::setprecision(3) << f.f_mat_kg_per_J_m << " kg/(J m), x W_{m,min} = "
+        << f.x_w_min_J_m_per_kg << " J m/kg'\n"
+        << std::setprecision(12);
     out << "plot ";
     for (std::size_t s = 0; s < c.grid.sizes_m.size(); ++s) {
       const double x = c.grid.sizes_m[s];
       char lab[64];
       std::snprintf(lab, sizeof lab, "%.4g mm", x * 1e3);
       out << (s ? ", " : "") << quote(pdat) << " index " << s
-          << " using 1:2:3:4 with yerrorbars lc " << s + 1 << " pt 7 title 'DEM " << lab << "', "
-          << "P(" << x << ", x) lc " << s + 1 << " title 'fit " << lab << "'";
+          << " using 1:2:3:4 with yerrorbars lc " << s + 1 << " pt 7 title 'DEM x = " << lab
+          << " (95% Wilson)', P(" << x << ", x) lw 2 lc " << s + 1 << " title 'fit x = " << lab
+          << "'";
     }
     out << "\nunset logscale x\nset output " << quote(tpng) << '\n';
-    out << "set xlabel 'E_{cs} [kWh/t]'\nset ylabel 't_{10}'\nset yrange [0:*]\n"
-           "set title 'JKMRC t_{10} = A (1 - exp(-b E_{cs}))'\n";
+    out << "set xlabel 'mass-specific impact energy E_{cs} [kWh/t]'\n"
+           "set ylabel 't_{10}: mass fraction finer than x/10 [-]'\nset yrange [0:1]\n"
+           "set xrange [0:*]\nset key right bottom box opaque\n";
     out << "A = " << rep.jk.A << "\nb = " << rep.jk.b_per_kWh_per_t << '\n';
-    out << "plot " << quote(tdat) << " using 1:2 with points pt 7 title 'DEM (broken impacts)', "
-        << "A*(1-exp(-b*x)) lw 2 title 'fit'\n";
+    out << "set title sprintf('JKMRC t_{10} = A (1 - exp(-b E_{cs})): A = %.3g, b = %.3g t/kWh', "
+           "A, b)\n";
+    out << "plot ";
+    bool first = true;
+    for (std::size_t s = 0; s < c.grid.sizes_m.size(); ++s) {
+      if (!size_has_t10[s]) continue;
+      char lab[64];
+      std::snprintf(lab, sizeof lab, "%.4g mm", c.grid.sizes_m[s] * 1e3);
+      out << (first ? "" : ", ") << quote(tdat) << " index " << s << " using 1:2 with points pt 7 lc "
+          << s + 1 << " title 'DEM x = " << lab << " (broken impacts)'";
+      first = false;
+    }
+    out << ", A*(1-exp(-b*x)) lw 2 lc rgb 'black' title 'fit'\n";
   });
   const std::string cmd = quote(gnuplot) + " " + quote(pgp) + " 2>" + quote(plots / "gnuplot.log");
   const int rc = std::system(cmd.c_str());

@@ -172,7 +172,8 @@ void write_compare_csv(const fs::path& path, const PsdComparison& c) {
 }
 
 std::string write_compare_plot(const fs::path& path, const CumulativePsd& model,
-                               const PsdComparison& c, const std::string& title) {
+                               const PsdComparison& c, const std::string& title,
+                               const CumulativePsd* feed) {
   if (std::system("command -v gnuplot >/dev/null 2>&1") != 0)
     return "gnuplot not found: " + path.string() + " not written (compare.csv has the data)";
   const std::string pid = std::to_string(::getpid());
@@ -186,17 +187,24 @@ std::string write_compare_plot(const fs::path& path, const CumulativePsd& model,
           s << "set terminal " << terminal << "\n";
           s << "set output '" << tmp_png.string() << "'\n";
           s << "set title \"" << json_escape(title) << "\" noenhanced\n";
-          s << "set logscale x\nset xlabel 'size (um)'\nset ylabel 'cumulative passing (%)'\n";
-          s << "set yrange [0:100]\nset grid\nset key left top\n";
-          s << "$model << EOD\n";
-          for (std::size_t k = 0; k < model.size_m.size(); ++k)
-            s << num(model.size_m[k] / kUm, 10) << ' ' << num(100 * model.passing[k], 10) << '\n';
-          s << "EOD\n$measured << EOD\n";
+          s << "set logscale x\nset xlabel 'particle size x [um]'\n"
+               "set ylabel 'cumulative mass passing x [%]'\n";
+          s << "set yrange [0:100]\nset autoscale xfix\nset grid\nset key below horizontal box\n";
+          auto block = [&](const char* name, const CumulativePsd& psd) {
+            s << '$' << name << " << EOD\n";
+            for (std::size_t k = 0; k < psd.size_m.size(); ++k)
+              s << num(psd.size_m[k] / kUm, 10) << ' ' << num(100 * psd.passing[k], 10) << '\n';
+            s << "EOD\n";
+          };
+          block("model", model);
+          if (feed) block("feed", *feed);
+          s << "$measured << EOD\n";
           for (std::size_t k = 0; k < c.sieve_m.size(); ++k)
             s << num(c.sieve_m[k] / kUm, 10) << ' ' << num(c.measured_pct[k], 10) << '\n';
           s << "EOD\n";
-          s << "plot $model using 1:2 with linespoints lw 2 pt 7 ps 0.5 title 'model', "
-               "$measured using 1:2 with points pt 5 ps 1.5 title 'measured'\n";
+          s << "plot $model using 1:2 with linespoints lw 2 pt 7 ps 0.5 title 'model: product', ";
+          if (feed) s << "$feed using 1:2 with lines lw 1 dt 2 lc rgb 'gray40' title 'feed', ";
+          s << "$measured using 1:2 with points pt 5 ps 1.5 title 'measured'\n";
           if (!s) throw RuntimeError("cannot write the gnuplot script " + script.string());
         }
         std::string cmd = "gnuplot '" + script.string() + "' >/dev/null 2>&1";

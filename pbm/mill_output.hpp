@@ -47,10 +47,12 @@ void write_run_json(const std::filesystem::path& path, const MillConfig& cfg, co
 /// compare.csv: size_um,measured_pct,model_pct,diff_pct.
 void write_compare_csv(const std::filesystem::path& path, const PsdComparison& c);
 
-/// compare.png through gnuplot (pngcairo, else png). Returns "" on success, else a one-line
-/// reason (gnuplot missing or failed); never throws for a plotting failure.
+/// compare.png through gnuplot (pngcairo, else png): the model's final PSD, the measured sieves
+/// and, when FEED is given, the fresh feed. Returns "" on success, else a one-line reason
+/// (gnuplot missing or failed); never throws for a plotting failure.
 std::string write_compare_plot(const std::filesystem::path& path, const CumulativePsd& model,
-                               const PsdComparison& c, const std::string& title);
+                               const PsdComparison& c, const std::string& title,
+                               const CumulativePsd* feed = nullptr);
 
 /// Console table: per output d50 um, d80 um, % passing 75 um, % passing 300 um.
 std::string summary_table(const SizeGrid& grid, const MillResult& r);

@@ -85,8 +85,9 @@ int main(int argc, char** argv) {
     if (comparison) {
       std::cout << comparison_report(*comparison, compare_path);
       write_compare_csv(dir / "compare.csv", *comparison);
+      const auto feed_psd = cumulative_from_fractions(cfg.grid, cfg.feed);
       std::string why = write_compare_plot(dir / "compare.png", final_psd, *comparison,
-                                           cfg.file + " vs " + compare_path);
+                                           cfg.file + " vs " + compare_path, &feed_psd);
       if (!why.empty()) std::cout << "  note: " << why << '\n';
     }
     std::cout << "outputs in " << dir.string() << '\n';
