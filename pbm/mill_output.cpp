@@ -243,13 +243,17 @@ std::string comparison_report(const PsdComparison& c, const std::string& measure
   std::ostringstream s;
   s << std::fixed << std::setprecision(2);
   s << "comparison with " << measured_file << " (" << c.sieve_m.size() << " sieves):\n";
+  s << "    sieve (um)   measured (% passing)   model (% passing)   model - measured (points)\n";
+  for (std::size_t k = 0; k < c.sieve_m.size(); ++k)
+    s << std::setw(14) << c.sieve_m[k] / kUm << std::setw(23) << c.measured_pct[k]
+      << std::setw(20) << c.model_pct[k] << std::setw(28) << c.diff_pct[k] << '\n';
   s << "  RMSE                 " << c.rmse_pct << " percentage points\n";
   s << "  largest deviation    " << c.max_diff_signed_pct << " points at "
     << c.max_diff_size_m / kUm << " um (model - measured)\n";
   s << "  % passing 75 um      model " << c.model_passing_75_pct << ", measured "
-    << c.measured_passing_75_pct << ", diff " << c.diff_passing_75_pct << '\n';
+    << c.measured_passing_75_pct << ", diff " << c.diff_passing_75_pct << " points\n";
   s << "  % passing 300 um     model " << c.model_passing_300_pct << ", measured "
-    << c.measured_passing_300_pct << ", diff " << c.diff_passing_300_pct << '\n';
+    << c.measured_passing_300_pct << ", diff " << c.diff_passing_300_pct << " points\n";
   // A measured d50/d80 outside the sieve range comes from the tail rules of passing_at: say so.
   auto outside = [&](const std::optional<double>& x) {
     return x && (*x < c.sieve_m.front() * (1 - 1e-12) || *x > c.sieve_m.back() * (1 + 1e-12))
