@@ -22,6 +22,7 @@
 #include "dem/fragments.hpp"
 #include "dem/impact.hpp"
 #include "dem/packing.hpp"
+#include "dem/packing_rng.hpp"
 #include "dem/scene_config.hpp"
 #include "dem/simulation.hpp"
 
@@ -102,6 +103,20 @@ double quasi_static_platen_speed_m_s(double tensile_strength_Pa, const Material&
   return 0.015 * tensile_strength_Pa / std::sqrt(m.young_Pa * m.density_kg_m3);
 }
 
+namespace {
+constexpr std::uint64_t kPackingStream = 0x7061636bULL;  // "pack"
+constexpr std::uint64_t kCropStream = 0x63726f70ULL;     // "crop"
+}  // namespace
+
+std::uint64_t brazilian_packing_seed(std::uint64_t seed, int k) {
+  // mix_seed is the bijective SplitMix64 finalizer: distinct k give distinct seeds.
+  return mix_seed(mix_seed(seed, kPackingStream), static_cast<std::uint64_t>(k));
+}
+
+std::uint64_t brazilian_crop_seed(std::uint64_t seed, int k) {
+  return mix_seed(mix_seed(seed, kCropStream), static_cast<std::uint64_t>(k));
+}
+
 void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& preset) {
   if (preset == "default") {
     c.spheres_across = 20;
@@ -121,19 +136,20 @@ void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& pres
   c.specimen.thickness_m = c.thickness_spheres * 2 * c.specimen.sphere_radius_m;
 }
 
-BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
+Packing brazilian_disc(const BrazilianSpec& spec) {
   validate_spec(spec);
-  const auto wall0 = std::chrono::steady_clock::now();
-
   // ---- the disc (MODEL §1.8): axis z, centred at the origin ----
   Packing disc;
-  if (spec.disc_file) {
+  if (spec.disc) {
+    disc = *spec.disc;
+  } else if (spec.disc_file) {
     disc = read_packing_csv(*spec.disc_file);
   } else {
     const double rmax = spec.sphere_radius_m * (1 + spec.r_rel_fuzz);
     const Packing src = source_packing(spec.sphere_radius_m, spec.r_rel_fuzz, spec.packing_seed,
                                        spec.packing_cache_dir,
-                                       std::hypot(spec.diameter_m, spec.thickness_m) + 4 * rmax);
+                                       std::hypot(spec.diameter_m, spec.thickness_m) + 4 * rmax,
+                                       spec.source_spheres);
     disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
   }
   // Loose spheres of the crop carry no load and would only ring against the platens.
@@ -141,6 +157,12 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
   if (disc.size() < 4)
     throw InputError(spec.disc_file.value_or("brazilian spec"), "brazilian.diameter_mm",
                      num(spec.diameter_m * 1e3), "a disc of at least 4 spheres");
+  return disc;
+}
+
+BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const Packing disc = brazilian_disc(spec);  // validates SPEC
 
   Particles parts;
   double ymin = 1e300, ymax = -1e300;
@@ -182,6 +204,8 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
   const long block = std::clamp<long>(max_steps / 1000, 1, 20);
   Progress progress("brazilian", static_cast<double>(max_steps), "steps", show_progress);
   double acc = 0;
+  double drop_closure = -1;  // closure at which the force fell below the stop fraction
+  bool dropped_after_peak = false;  // it did so at least once after the current peak
   long in_block = 0, steps = 0;
   while (steps < max_steps) {
     sim.step();
@@ -200,14 +224,29 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
     if (f > r.peak_force_N) {
       r.peak_force_N = f;
       r.closure_at_peak_m = closure;
+      dropped_after_peak = false;
     }
     progress.update(static_cast<double>(steps));
     // After the peak: the force has dropped (and a crack exists, so early elastic ringing of a
-    // barely loaded disc does not stop the test).
-    if (!sim.broken_bond_events().empty() && f < spec.stop_force_fraction * r.peak_force_N) break;
+    // barely loaded disc does not stop the test) and STAYED down while the platens closed by a
+    // further stop_force_fraction·closure_at_peak, the closure in which an intact disc reloads
+    // to that fraction of the peak at its secant stiffness. A random crop first touches each
+    // platen at one sphere: a bond breaking there drops the force by half for a moment, and
+    // stopping at once would take that local failure for the splitting (the fast preset had a
+    // specimen "fail" at 0.1 of its neighbour's strength with one broken bond).
+    if (!sim.broken_bond_events().empty() && f < spec.stop_force_fraction * r.peak_force_N) {
+      dropped_after_peak = true;
+      if (drop_closure < 0) drop_closure = closure;
+      if (closure - drop_closure >= spec.stop_force_fraction * r.closure_at_peak_m) break;
+    } else {
+      drop_closure = -1;
+    }
   }
   progress.finish();
-  r.reached_limit = steps >= max_steps;
+  // At the closure limit with the force dropped after the peak at least once (halves still
+  // wedged between the platens, reloading): the peak is the largest force over the whole closure
+  // range, a failure all the same. Without any drop the disc did not fail.
+  r.reached_limit = steps >= max_steps && !dropped_after_peak;
   r.tensile_strength_Pa =
       splitting_tensile_strength_Pa(r.peak_force_N, spec.diameter_m, spec.thickness_m);
   r.bonds_broken = r.bonds_initial - static_cast<long>(sim.bond_count());
@@ -293,14 +332,20 @@ class Evaluator {
     return cache_.emplace(sigma_c, std::move(e)).first->second;
   }
 
-  BrazilianSpec specimen(int k, double sigma_c) const {
+  /// Specimen K at σ_c: a crop of its own seeded source packing (MODEL §1.10: "averaged over
+  /// several packings"). The disc does not depend on σ_c: cropped once, re-used at every σ_c
+  /// (the packing cache makes the generation free across runs as well).
+  BrazilianSpec specimen(int k, double sigma_c) {
     BrazilianSpec s = c_.specimen;
     s.material.normal_cohesion_Pa = sigma_c;
     s.material.shear_cohesion_Pa = c_.shear_to_normal_cohesion * sigma_c;
-    // One reusable packing (generating one costs far more than a specimen test); the
-    // specimens are independent crops of it (position and orientation from seed + k).
-    s.packing_seed = c_.seed;
-    s.orientation_seed = c_.seed + static_cast<std::uint64_t>(k);
+    s.packing_seed = brazilian_packing_seed(c_.seed, k);
+    s.orientation_seed = brazilian_crop_seed(c_.seed, k);
+    if (!s.disc) {
+      auto it = discs_.find(k);
+      if (it == discs_.end()) it = discs_.emplace(k, brazilian_disc(s)).first;
+      s.disc = it->second;
+    }
     return s;
   }
 
@@ -312,6 +357,7 @@ class Evaluator {
   const BrazilianCalibrationSpec& c_;
   bool progress_;
   std::map<double, BrazilianEvaluation> cache_;
+  std::map<int, Packing> discs_;
   std::vector<BrazilianEvaluation> history_;
 };
 
@@ -579,7 +625,17 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
       << "  \"per_specimen_tensile_strength_Pa\": [";
     for (std::size_t k = 0; k < res.final_evaluation.specimens.size(); ++k)
       o << (k ? ", " : "") << full(res.final_evaluation.specimens[k].tensile_strength_Pa);
-    o << "],\n  \"history\": [";
+    // Specimen k's seeds (integers; with disc_file every specimen is that disc instead).
+    o << "],\n  \"packing_seeds\": [";
+    for (int k = 0; k < c.specimens; ++k) o << (k ? ", " : "") << brazilian_packing_seed(c.seed, k);
+    o << "],\n  \"crop_seeds\": [";
+    for (int k = 0; k < c.specimens; ++k) o << (k ? ", " : "") << brazilian_crop_seed(c.seed, k);
+    o << "],\n  \"per_specimen_spheres\": [";
+    for (std::size_t k = 0; k < res.final_evaluation.specimens.size(); ++k)
+      o << (k ? ", " : "") << res.final_evaluation.specimens[k].spheres;
+    o << "],\n  \"source_packing_spheres\": " << c.specimen.source_spheres << ",\n"
+      << "  \"disc_file\": " << (c.specimen.disc_file ? json_string(*c.specimen.disc_file) : "null")
+      << ",\n  \"history\": [";
     for (std::size_t h = 0; h < res.history.size(); ++h)
       o << (h ? ", " : "") << "{\"normal_cohesion_Pa\": " << full(res.history[h].normal_cohesion_Pa)
         << ", \"mean_Pa\": " << full(res.history[h].mean_Pa)

@@ -11,6 +11,7 @@
 
 #include "dem/interaction.hpp"
 #include "dem/material.hpp"
+#include "dem/packing.hpp"
 #include "dem/snapshot.hpp"
 
 namespace pulvis::dem {
@@ -36,16 +37,23 @@ struct BrazilianSpec {
   double dt_safety = 0.5;
   int threads = 1;
   double damping = 0.2;  ///< Cundall local damping (quasi-static, MODEL §1.6)
-  /// Stop after the peak once the force has dropped below this fraction of the peak.
+  /// Stop after the peak once the force has stayed below this fraction F of the peak while the
+  /// platens closed by a further F·(closure at the peak) (a local failure under a platen
+  /// reloads within that; a split disc does not).
   double stop_force_fraction = 0.5;
   /// Safety limit: stop when the platens have closed by this fraction of D.
   double max_closure_rel = 0.01;
   std::uint64_t packing_seed = 1;      ///< seed of the source packing
+  /// Spheres of the generated source packing (tests use small ones; it is tiled to fit the disc).
+  std::size_t source_spheres = 4000;
   std::uint64_t orientation_seed = 1;  ///< random orientation / position of the crop
   std::string packing_cache_dir;       ///< "" = no cache
   /// CSV x_m,y_m,z_m,radius_m of an already cropped disc (axis z) used as it is instead of a
   /// crop of the generated packing; diameter_m and thickness_m must then be its nominal size.
   std::optional<std::string> disc_file;
+  /// An already cropped disc in memory (same conventions as disc_file; takes precedence): the
+  /// calibration crops each specimen once and re-uses it at every σ_c.
+  std::optional<Packing> disc;
 };
 
 /// A broken bond of the crack pattern: where (mid-point), when and how.
@@ -67,7 +75,7 @@ struct BrazilianResult {
   long steps = 0;
   double dt_s = 0, wall_s = 0;
   double diameter_m = 0, thickness_m = 0;
-  bool reached_limit = false;            ///< stopped by max_closure_rel before the force dropped
+  bool reached_limit = false;  ///< stopped by max_closure_rel, the force never dropped after the peak
   std::vector<CrackRecord> cracks;       ///< every broken bond, in order
   SnapshotFrame start_frame, end_frame;  ///< for the crack-pattern snapshots
 };
@@ -77,6 +85,11 @@ struct BrazilianResult {
 void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
                                const std::string& prefix);
 
+/// The specimen's disc (axis z, centred at the origin): SPEC.disc, else SPEC.disc_file, else a
+/// crop of the source packing of SPEC.packing_seed at SPEC.orientation_seed; then its largest
+/// bonded component (loose spheres carry no load). Bad specs throw pulvis::InputError.
+Packing brazilian_disc(const BrazilianSpec& spec);
+
 /// Runs one specimen. Bad specs throw pulvis::InputError. PROGRESS: a progress line on stderr.
 BrazilianResult run_brazilian(const BrazilianSpec& spec, bool progress = false);
 
@@ -84,7 +97,9 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool progress = false);
 struct BrazilianCalibrationSpec {
   BrazilianSpec specimen;                 ///< material holds the starting σ_c, τ_c
   double target_tensile_strength_Pa = 0;  ///< measured σ_t
-  int specimens = 3;  ///< specimen k: crop seed + k of the packing of seed `seed`
+  /// Specimen k is a crop of its own source packing: packing seed
+  /// brazilian_packing_seed(seed, k), crop seed brazilian_crop_seed(seed, k).
+  int specimens = 3;
   std::uint64_t seed = 1;
   double shear_to_normal_cohesion = 0.5;  ///< τ_c/σ_c held fixed
   double tolerance_rel = 0.02;            ///< |mean σ_t − target| <= tolerance_rel·target
@@ -103,6 +118,12 @@ struct BrazilianCalibrationSpec {
 /// "fast" (12 across, 3 thick, 2 specimens, 5 %; for demos). Sets the disc from the specimen's
 /// sphere radius. Unknown names throw std::invalid_argument.
 void apply_brazilian_preset(BrazilianCalibrationSpec& spec, const std::string& preset);
+
+/// Seed of the source packing of specimen K (SplitMix64 of SEED on the "pack" stream, then K):
+/// distinct for distinct K, reproducible for a given SEED.
+std::uint64_t brazilian_packing_seed(std::uint64_t seed, int k);
+/// Seed of the crop (position, orientation) of specimen K in its packing ("crop" stream).
+std::uint64_t brazilian_crop_seed(std::uint64_t seed, int k);
 
 struct BrazilianEvaluation {  ///< the N specimens at one σ_c
   double normal_cohesion_Pa = 0;

@@ -199,9 +199,9 @@ Packing tile_periodic(const Packing& p, int nx, int ny, int nz) {
 }
 
 Packing source_packing(double radius_m, double r_rel_fuzz, std::uint64_t seed,
-                       const std::string& cache_dir, double min_box_m) {
+                       const std::string& cache_dir, double min_box_m, std::size_t n_spheres) {
   PackingSpec spec;
-  spec.n_spheres = source_packing_spheres;
+  spec.n_spheres = n_spheres;
   spec.radius_m = radius_m;
   spec.r_rel_fuzz = r_rel_fuzz;
   spec.seed = seed;

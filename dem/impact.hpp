@@ -77,12 +77,13 @@ struct ImpactOutputs {
 
 /// A source packing of spheres of radius R (spread FUZZ) from SEED whose periodic box spans at
 /// least MIN_BOX_M along every axis: the generated packing (dem/packing.hpp, cached in CACHE_DIR
-/// when not empty) of a fixed size (source_packing_spheres), tiled periodically when the crop
-/// needs a larger box (the generator's box is periodic, so the tiles join without gaps).
-Packing source_packing(double radius_m, double r_rel_fuzz, std::uint64_t seed,
-                       const std::string& cache_dir, double min_box_m);
+/// when not empty) of N_SPHERES spheres, tiled periodically when the crop needs a larger box
+/// (the generator's box is periodic, so the tiles join without gaps).
 /// Spheres of the generated source packing (its box is about 30 R for R = 100 µm).
 inline constexpr std::size_t source_packing_spheres = 4000;
+Packing source_packing(double radius_m, double r_rel_fuzz, std::uint64_t seed,
+                       const std::string& cache_dir, double min_box_m,
+                       std::size_t n_spheres = source_packing_spheres);
 /// Copies of a periodic packing (box_m required) NX×NY×NZ times; the new box is the tiled one.
 Packing tile_periodic(const Packing& packing, int nx, int ny, int nz);
 

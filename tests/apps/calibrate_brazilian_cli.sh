@@ -68,6 +68,8 @@ for k in ("target_tensile_strength_Pa", "simulated_tensile_strength_Pa", "simula
     assert k in c, k
 assert abs(c["simulated_tensile_strength_Pa"] - 4e5) <= 0.05 * 4e5, c["simulated_tensile_strength_Pa"]
 assert abs(c["shear_cohesion_Pa"] - 0.5 * c["normal_cohesion_Pa"]) < 1e-6 * c["normal_cohesion_Pa"]
+# one packing seed per specimen (distinct by construction: SplitMix64 of seed and index)
+assert len(c["packing_seeds"]) == c["specimens"] and len(set(c["packing_seeds"])) == c["specimens"]
 PY
 # The calibrated material file is accepted by `impact` as it is.
 /usr/bin/python3 - "$T/agg.csv" <<'PY'

@@ -2,6 +2,7 @@
 // cubic disc against the series stiffness of its loaded sphere columns, σ_t increasing with σ_c,
 // bit-identical reruns, and the Brent calibration reaching its target.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -177,4 +178,65 @@ TEST_CASE("brazilian: Brent calibration reaches the target; a bad bracket is an 
   } catch (const pulvis::InputError& e) {
     CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("bracket_Pa"));
   }
+}
+
+TEST_CASE("brazilian: each specimen is cut from its own seeded packing; same seed, same result",
+          "[brazilian]") {
+  // Seeds: SplitMix64 is a bijection, so distinct specimen indices give distinct seeds.
+  for (int k = 0; k < 4; ++k)
+    for (int l = 0; l < k; ++l) {
+      CHECK(brazilian_packing_seed(7, k) != brazilian_packing_seed(7, l));
+      CHECK(brazilian_crop_seed(7, k) != brazilian_crop_seed(7, l));
+    }
+  const auto cache = std::filesystem::temp_directory_path() / "pulvis_brazilian_seeded_cache";
+  std::filesystem::remove_all(cache);
+  BrazilianCalibrationSpec c;
+  c.specimen = base_spec();
+  // Small generated packings (300 spheres, ~1 s each) tiled to fit an 8-sphere disc, 3 thick.
+  c.specimen.source_spheres = 300;
+  c.specimen.packing_cache_dir = cache.string();
+  c.specimen.diameter_m = 16 * c.specimen.sphere_radius_m;
+  c.specimen.thickness_m = 6 * c.specimen.sphere_radius_m;
+  c.specimen.platen_speed_m_s =
+      0.03 * 1e6 / std::sqrt(c.specimen.material.young_Pa * c.specimen.material.density_kg_m3);
+  c.specimen.max_closure_rel = 0.05;
+  c.specimens = 3;
+  c.seed = 11;
+  // Near σ_t at the starting σ_c = 2 MPa (about 0.3 MPa for these discs), so the search stays
+  // where every specimen splits within the closure limit; the tolerance is loose (this test is
+  // about seeds and reproducibility; accuracy is the lattice calibration test above).
+  c.target_tensile_strength_Pa = 0.3e6;
+  c.tolerance_rel = 0.1;
+  c.quasi_static_check = false;
+  const BrazilianCalibrationResult a = calibrate_brazilian(c);
+  // Independent truth for "N distinct packings": the generator's cache holds one file per
+  // packing seed, so N specimens from N packings leave exactly N files there.
+  int files = 0;
+  for (const auto& f : std::filesystem::directory_iterator(cache)) files += f.path().extension() == ".h5";
+  CHECK(files == c.specimens);
+  REQUIRE(a.final_evaluation.specimens.size() == 3);
+  for (int k = 0; k < 3; ++k) {
+    // Specimen k is the crop of packing brazilian_packing_seed(seed, k).
+    BrazilianSpec s = c.specimen;
+    s.packing_seed = brazilian_packing_seed(c.seed, k);
+    s.orientation_seed = brazilian_crop_seed(c.seed, k);
+    const Packing disc = brazilian_disc(s);
+    const auto& frame = a.final_evaluation.specimens[k].start_frame;
+    REQUIRE(frame.position_m.size() == disc.size());
+    auto sorted_x = [](std::vector<std::array<double, 3>> v) {
+      std::sort(v.begin(), v.end());
+      return v;
+    };
+    CHECK(sorted_x(frame.position_m) == sorted_x(disc.center_m));
+    for (int l = 0; l < k; ++l)
+      CHECK(a.final_evaluation.specimens[l].start_frame.position_m !=
+            a.final_evaluation.specimens[k].start_frame.position_m);
+  }
+  // Same seed (packings now read from the cache): the same calibration, bit for bit.
+  const BrazilianCalibrationResult b = calibrate_brazilian(c);
+  CHECK(b.normal_cohesion_Pa == a.normal_cohesion_Pa);
+  CHECK(b.simulated_tensile_strength_Pa == a.simulated_tensile_strength_Pa);
+  CHECK(b.simulated_std_Pa == a.simulated_std_Pa);
+  CHECK(b.evaluations == a.evaluations);
+  std::filesystem::remove_all(cache);
 }
