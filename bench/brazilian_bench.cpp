@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
       return app.exit(e) == 0 ? 0 : 2;
     }
+    std::setvbuf(stdout, nullptr, _IOLBF, 0);  // rows appear as they are measured
     const pulvis::TomlDoc doc = pulvis::load_toml(coal);
     const dem::BrazilianCalibrationSpec base = dem::read_brazilian_config(doc);
     const double sigma_c = base.specimen.material.normal_cohesion_Pa;

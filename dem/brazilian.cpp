@@ -543,8 +543,19 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
     }
     if (!(slope > 0)) slope = me.mean_Pa / root;  // noise made the secant useless
     res.slope_dsigma_t_dsigma_c = slope;
-    res.normal_cohesion_uncertainty_Pa =
-        res.simulated_std_Pa / std::sqrt(static_cast<double>(c.specimens)) / slope;
+    // The packings are the same at every σ_c (common random numbers), so σ_t(σ_c) of the N
+    // specimens is smooth and its root exact to the tolerance; what is uncertain is the mean
+    // over all packings: its standard error std/sqrt(N), carried to σ_c by the local slope.
+    res.standard_error_Pa = res.simulated_std_Pa / std::sqrt(static_cast<double>(c.specimens));
+    res.normal_cohesion_uncertainty_Pa = res.standard_error_Pa / slope;
+    res.normal_cohesion_tolerance_Pa = tol_Pa / slope;
+    res.tolerance_above_uncertainty =
+        c.specimens > 1 && res.normal_cohesion_tolerance_Pa > res.normal_cohesion_uncertainty_Pa;
+    if (res.tolerance_above_uncertainty && progress)
+      std::fprintf(stderr,
+                   "brazilian: warning: the root tolerance in sigma_c (%.3g Pa) exceeds its "
+                   "uncertainty from the scatter (%.3g Pa); lower brazilian.tolerance_rel\n",
+                   res.normal_cohesion_tolerance_Pa, res.normal_cohesion_uncertainty_Pa);
   }
   res.material = c.specimen.material;
   res.material.normal_cohesion_Pa = res.normal_cohesion_Pa;
@@ -603,6 +614,10 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
       << "  \"normal_cohesion_Pa\": " << full(res.normal_cohesion_Pa) << ",\n"
       << "  \"normal_cohesion_uncertainty_Pa\": " << full(res.normal_cohesion_uncertainty_Pa)
       << ",\n"
+      << "  \"normal_cohesion_tolerance_Pa\": " << full(res.normal_cohesion_tolerance_Pa) << ",\n"
+      << "  \"tolerance_above_uncertainty\": "
+      << (res.tolerance_above_uncertainty ? "true" : "false") << ",\n"
+      << "  \"standard_error_Pa\": " << full(res.standard_error_Pa) << ",\n"
       << "  \"shear_cohesion_Pa\": " << full(res.shear_cohesion_Pa) << ",\n"
       << "  \"shear_to_normal_cohesion\": " << full(c.shear_to_normal_cohesion) << ",\n"
       << "  \"slope_dsigma_t_dsigma_c\": " << full(res.slope_dsigma_t_dsigma_c) << ",\n"

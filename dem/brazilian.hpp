@@ -136,6 +136,11 @@ struct BrazilianCalibrationResult {
   double normal_cohesion_Pa = 0, shear_cohesion_Pa = 0;
   /// std(σ_t)/sqrt(N) propagated through the local slope dσ_t/dσ_c.
   double normal_cohesion_uncertainty_Pa = 0;
+  /// The root finder's own error in σ_c: tolerance_rel·target / slope (what Brent may leave);
+  /// below normal_cohesion_uncertainty_Pa, or tolerance_above_uncertainty is set (and warned).
+  double normal_cohesion_tolerance_Pa = 0;
+  bool tolerance_above_uncertainty = false;
+  double standard_error_Pa = 0;  ///< std(σ_t)/sqrt(N) at the root
   double simulated_tensile_strength_Pa = 0, simulated_std_Pa = 0;
   double slope_dsigma_t_dsigma_c = 0;
   int iterations = 0;   ///< Brent iterations

@@ -64,10 +64,12 @@ void register_brazilian(CLI::App& app, Action& run) {
           r.target_tensile_strength_Pa * 1e-6, r.simulated_tensile_strength_Pa * 1e-6,
           r.simulated_std_Pa * 1e-6, spec.specimens);
       std::printf(
-          "  calibrated normal_cohesion_Pa = %.4g MPa +- %.2g MPa, shear_cohesion_Pa = "
-          "%.4g MPa (ratio %.3g)\n",
+          "  calibrated normal_cohesion_Pa = %.4g MPa +- %.2g MPa (standard error of the mean "
+          "through the slope; root tolerance %.2g MPa), shear_cohesion_Pa = %.4g MPa (ratio "
+          "%.3g)\n",
           r.normal_cohesion_Pa * 1e-6, r.normal_cohesion_uncertainty_Pa * 1e-6,
-          r.shear_cohesion_Pa * 1e-6, spec.shear_to_normal_cohesion);
+          r.normal_cohesion_tolerance_Pa * 1e-6, r.shear_cohesion_Pa * 1e-6,
+          spec.shear_to_normal_cohesion);
       std::printf(
           "  disc %.3g mm x %.3g mm (%d spheres), platen speed %.3g m/s, quasi-static "
           "change at half speed %.2g %%\n",
