@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
+#include <optional>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -553,6 +555,7 @@ void BedSimulation::prepare(const std::function<void(double)>& progress) {
   }
   steps_prep_ = steps;
   bonds_broken_prep_ = static_cast<long>(s.broken_bond_events().size() - events0);
+  prepared_ = true;
 }
 
 BedSample BedSimulation::sample() const {
@@ -587,32 +590,46 @@ BedSample BedSimulation::sample() const {
   return r;
 }
 
-void BedSimulation::load(const std::function<void(double)>& progress) {
+bool BedSimulation::load(const std::function<void(double)>& progress,
+                         const BedCheckpointing* ck) {
+  if (loaded_) return true;
   Simulation& s = *sim_;
-  const auto wall0 = std::chrono::steady_clock::now();
+  auto segment0 = std::chrono::steady_clock::now();  // wall time not yet in wall_s_
+  auto last_ck = segment0;
   const double dt = s.time_step();
   const double rate = spec_.strain_rate_1_s;
   const double max_rate = spec_.servo_max_rate_1_s > 0 ? spec_.servo_max_rate_1_s : rate;
-  events_start_ = s.broken_bond_events().size();
-  work_cell_start_J_ = s.energy().work_by_cell;  // before L: the mean-flow jump is input too
-  load_start_s_ = s.time();
-  strain_ = 0;
-  work_stress_J_ = 0;
-  Mat3 L = Mat3::Zero();
-  if (spec_.loading == BedLoading::compression)
-    L(2, 2) = -rate;
-  else
-    L(0, 1) = rate;
-  if (spec_.loading == BedLoading::shear_servo) L(1, 1) = servo_l_yy_;
-  s.set_velocity_gradient(L, true);
+  if (!load_started_) {
+    events_start_ = s.broken_bond_events().size();
+    work_cell_start_J_ = s.energy().work_by_cell;  // before L: the mean-flow jump is input too
+    load_start_s_ = s.time();
+    strain_ = 0;
+    work_stress_J_ = 0;
+    Mat3 L0 = Mat3::Zero();
+    if (spec_.loading == BedLoading::compression)
+      L0(2, 2) = -rate;
+    else
+      L0(0, 1) = rate;
+    if (spec_.loading == BedLoading::shear_servo) L0(1, 1) = servo_l_yy_;
+    s.set_velocity_gradient(L0, true);
+    samples_.clear();
+    stress_sum_.setZero();
+    stress_n_ = 0;
+    samples_.push_back(sample());
+    load_step_ = 0;
+    load_started_ = true;
+  }
+  // The servo's L is the cell's (servo_update sets both), so a restored run picks it up here.
+  Mat3 L = s.cell().velocity_gradient();
   const long total =
       std::max<long>(1, static_cast<long>(std::ceil(spec_.end_strain / (rate * dt))));
   const long every = std::max<long>(1, total / spec_.samples);
-  samples_.clear();
-  stress_sum_.setZero();
-  stress_n_ = 0;
-  samples_.push_back(sample());
-  for (long k = 1; k <= total; ++k) {
+  auto add_wall = [&] {
+    const auto now = std::chrono::steady_clock::now();
+    wall_s_ += std::chrono::duration<double>(now - segment0).count();
+    segment0 = now;
+  };
+  for (long k = load_step_ + 1; k <= total; ++k) {
     s.step();
     strain_ += rate * dt;
     if (k % spec_.servo_every == 0) {
@@ -634,9 +651,25 @@ void BedSimulation::load(const std::function<void(double)>& progress) {
       stress_n_ = 0;
       if (progress) progress(strain_);
     }
+    load_step_ = k;
+    if (ck && k < total) {
+      const auto now = std::chrono::steady_clock::now();
+      const bool stop = ck->stop_after_steps >= 0 && k >= ck->stop_after_steps;
+      const bool due = (ck->every_steps > 0 && k % ck->every_steps == 0) ||
+                       (ck->every_s > 0 &&
+                        std::chrono::duration<double>(now - last_ck).count() >= ck->every_s);
+      if (stop || due) {
+        add_wall();  // the checkpoint carries the loading wall time so far
+        save_checkpoint(ck->file, ck->config_hash);
+        if (stop) return false;
+        last_ck = now;
+      }
+    }
   }
   steps_load_ = total;
-  wall_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  loaded_ = true;
+  add_wall();
+  return true;
 }
 
 std::vector<BedFragment> BedSimulation::fragments() const {
@@ -669,6 +702,42 @@ std::vector<double> BedSimulation::class_remaining_fraction() const {
     if (f.size_m > parents_[f.parent].diameter_m / r * (1 + 1e-12)) rem[f.size_class] += f.mass_kg;
   for (std::size_t c = 0; c < rem.size(); ++c) rem[c] /= class_mass_kg_[c];
   return rem;
+}
+
+BedClassResult fit_bed_class(int c, double diameter_m, double mass_kg,
+                             const std::vector<BedSample>& samples, double load_start_s,
+                             const std::vector<BedFragment>& fragments,
+                             const std::vector<BedParent>& parents, double ratio) {
+  constexpr int kBins = 12;  // classes below the parent's, the last one the sink
+  BedClassResult k;
+  k.diameter_m = diameter_m;
+  k.mass_kg = mass_kg;
+  double stt = 0, sty = 0, sgg = 0, sgy = 0;
+  for (const auto& smp : samples) {
+    const double f = smp.class_remaining_fraction.at(static_cast<std::size_t>(c));
+    if (!(f > 1e-6)) break;  // ln f is meaningless once the class is empty
+    const double t = smp.time_s - load_start_s, y = std::log(f);
+    stt += t * t;
+    sty += t * y;
+    sgg += smp.strain * smp.strain;
+    sgy += smp.strain * y;
+  }
+  k.selection_1_s = stt > 0 ? -sty / stt : 0;
+  k.selection_per_strain = sgg > 0 ? -sgy / sgg : 0;
+  k.breakage_distribution.assign(kBins, 0.0);
+  for (const auto& f : fragments) {
+    if (f.size_class != c) continue;
+    const double D = parents.at(static_cast<std::size_t>(f.parent)).diameter_m;
+    const double lr = std::log(D / f.size_m) / std::log(ratio) + 1e-9;
+    if (lr < 1) continue;  // still in the parent's class
+    k.broken_mass_kg += f.mass_kg;
+    // x_f in (D/r^(b+2), D/r^(b+1)] -> bin b.
+    const int b = std::min(kBins - 1, static_cast<int>(std::floor(lr)) - 1);
+    k.breakage_distribution[b] += f.mass_kg;
+  }
+  if (k.broken_mass_kg > 0)
+    for (double& v : k.breakage_distribution) v /= k.broken_mass_kg;
+  return k;
 }
 
 BedResult BedSimulation::result() const {
@@ -708,38 +777,13 @@ BedResult BedSimulation::result() const {
   r.x_res_m = fragment_size_m(m_min, mmin_parent, dmin);
 
   // ---- per class: selection fits and breakage distributions (MODEL §3.2, §1.9) ----
-  const double ratio = spec_.class_ratio;
-  constexpr int kBins = 12;  // classes below the parent's, the last one the sink
   for (std::size_t c = 0; c < spec_.feed.size(); ++c) {
-    BedClassResult k;
-    k.diameter_m = spec_.feed[c].diameter_m;
-    k.mass_kg = class_mass_kg_[c];
-    for (const auto& p : parents_) k.parents += p.size_class == static_cast<int>(c);
-    double stt = 0, sty = 0, sgg = 0, sgy = 0;
-    for (const auto& smp : samples_) {
-      const double f = smp.class_remaining_fraction[c];
-      if (!(f > 1e-6)) break;  // ln f is meaningless once the class is empty
-      const double t = smp.time_s - load_start_s_, y = std::log(f);
-      stt += t * t;
-      sty += t * y;
-      sgg += smp.strain * smp.strain;
-      sgy += smp.strain * y;
-    }
-    k.selection_1_s = stt > 0 ? -sty / stt : 0;
-    k.selection_per_strain = sgg > 0 ? -sgy / sgg : 0;
-    k.breakage_distribution.assign(kBins, 0.0);
-    for (const auto& f : r.fragments) {
-      if (f.size_class != static_cast<int>(c)) continue;
-      const double D = parents_[f.parent].diameter_m;
-      const double lr = std::log(D / f.size_m) / std::log(ratio) + 1e-9;
-      if (lr < 1) continue;  // still in the parent's class
-      k.broken_mass_kg += f.mass_kg;
-      // x_f in (D/r^(b+2), D/r^(b+1)] -> bin b.
-      const int b = std::min(kBins - 1, static_cast<int>(std::floor(lr)) - 1);
-      k.breakage_distribution[b] += f.mass_kg;
-    }
-    if (k.broken_mass_kg > 0)
-      for (double& v : k.breakage_distribution) v /= k.broken_mass_kg;
+    int parents = 0;
+    for (const auto& p : parents_) parents += p.size_class == static_cast<int>(c);
+    BedClassResult k =
+        fit_bed_class(static_cast<int>(c), spec_.feed[c].diameter_m, class_mass_kg_[c], samples_,
+                      load_start_s_, r.fragments, parents_, spec_.class_ratio);
+    k.parents = parents;
     r.classes.push_back(k);
   }
   return r;
@@ -747,20 +791,71 @@ BedResult BedSimulation::result() const {
 
 // ---------------------------------------------------------------- the whole run with outputs
 
-BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* out) {
+static void write_bed_outputs(const BedSpec& spec, const BedResult& r, const BedOutputs& o,
+                              bool resumed);
+
+std::optional<BedResult> run_bed_resumable(const BedSpec& spec, const Packing& source,
+                                           const BedOutputs& out) {
   BedSimulation bed(spec, source);  // InputError before anything is written
-  const bool show = out && out->progress;
-  {
-    Progress pr("bed: preparing", 1.0, "", show);
-    bed.prepare([&](double f) { pr.update(f); });
+  const bool show = out.progress;
+  const std::filesystem::path dir(out.dir);
+  BedCheckpointing ck;
+  const bool checkpoints = !out.dir.empty() && (out.checkpoint_every_s > 0 ||
+                                                out.checkpoint_every_steps > 0 ||
+                                                out.stop_after_steps >= 0);
+  bool resumed = false;
+  if (!out.dir.empty()) {
+    ck.file = (dir / "checkpoint.h5").string();
+    ck.config_hash = out.config_hash;
+    ck.every_s = out.checkpoint_every_s;
+    ck.every_steps = out.checkpoint_every_steps;
+    ck.stop_after_steps = out.stop_after_steps;
+    if (std::filesystem::exists(ck.file)) {
+      bed.restore_checkpoint(ck.file, out.config_hash);  // InputError if the config changed
+      resumed = true;
+      if (show)
+        std::cerr << "bed: resuming from " << ck.file << " ("
+                  << (bed.prepared() ? "prepared" : "placed") << ", strain "
+                  << (bed.result().samples.empty() ? 0.0 : bed.result().samples.back().strain)
+                  << ")\n";
+    }
   }
+  if (!bed.prepared()) {
+    {
+      Progress pr("bed: preparing", 1.0, "", show);
+      bed.prepare([&](double f) { pr.update(f); });
+    }
+    if (checkpoints) {
+      ensure_directory(dir);
+      bed.save_checkpoint(ck.file, ck.config_hash);
+    }
+  }
+  bool done = false;
   {
     Progress pr("bed: loading (strain)", spec.end_strain, "strain", show);
-    bed.load([&](double g) { pr.update(g); });
+    if (checkpoints) ensure_directory(dir);
+    done = bed.load([&](double g) { pr.update(g); }, checkpoints ? &ck : nullptr);
   }
+  if (!done) return std::nullopt;
   BedResult r = bed.result();
-  if (!out || out->dir.empty()) return r;
+  if (out.dir.empty()) return r;
+  write_bed_outputs(spec, r, out, resumed);
+  std::error_code ec;
+  std::filesystem::remove(ck.file, ec);  // the outputs are complete: nothing to resume
+  return r;
+}
 
+BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* out) {
+  BedOutputs o;
+  o.progress = false;
+  if (out) o = *out;
+  if (o.stop_after_steps >= 0) throw std::logic_error("run_bed: use run_bed_resumable to stop");
+  return *run_bed_resumable(spec, source, o);
+}
+
+static void write_bed_outputs(const BedSpec& spec, const BedResult& r, const BedOutputs& o,
+                              bool resumed) {
+  const BedOutputs* const out = &o;
   const std::filesystem::path dir(out->dir);
   ensure_directory(dir);
   write_file_atomically(dir / "stress.csv", [&](std::ostream& o) {
@@ -885,9 +980,10 @@ BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* 
       << "  \"threads\": " << spec.threads << ",\n"
       << "  \"wall_s\": " << json_num(r.wall_s) << ",\n"
       << "  \"particle_steps_per_s\": " << json_num(r.particle_steps_per_s) << ",\n"
+      << "  \"resumed_from_checkpoint\": " << (resumed ? "true" : "false") << ",\n"
+      << "  \"config_hash\": " << json_string(out->config_hash) << ",\n"
       << "  \"config\": " << json_string(out->config_text) << "\n}\n";
   });
-  return r;
 }
 
 }  // namespace pulvis::dem

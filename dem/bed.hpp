@@ -148,6 +148,30 @@ struct BedResult {
   double x_res_m = 0;  ///< one sphere in the smallest class (MODEL §1.9)
 };
 
+/// The per-class results of a run (what BedSimulation::result reports for class C, free so it
+/// can be checked on synthetic data): first-order fits through the origin of
+/// ln(remaining fraction) against loading time (S = -Σt·ln f / Σt²) and strain, over the samples
+/// until the class is empty (f <= 1e-6); the breakage distribution of the final fragments of
+/// class-C parents finer than D/ratio (bin k: (D/r^(k+2), D/r^(k+1)], the last of 12 bins
+/// everything finer). `parents` is left 0.
+BedClassResult fit_bed_class(int c, double diameter_m, double mass_kg,
+                             const std::vector<BedSample>& samples, double load_start_s,
+                             const std::vector<BedFragment>& fragments,
+                             const std::vector<BedParent>& parents, double class_ratio);
+
+/// Checkpointing of a bed run (dem/checkpoint.cpp): FILE is rewritten atomically at the end of
+/// the preparation and, while loading, every EVERY_STEPS loading steps and every EVERY_S wall
+/// seconds (0: off). CONFIG_HASH is recorded and compared on restore.
+struct BedCheckpointing {
+  std::string file;  ///< normally DIR/checkpoint.h5
+  std::string config_hash;
+  double every_s = 600;
+  long every_steps = 0;
+  /// Stop (after writing a checkpoint) once this many loading steps are done; < 0: never. For
+  /// tests of the resume, which must not depend on wall time.
+  long stop_after_steps = -1;
+};
+
 /// A bed scene: placement, bonds, preparation and loading. Bad input is an InputError thrown by
 /// the constructor, before anything runs.
 class BedSimulation {
@@ -165,7 +189,21 @@ class BedSimulation {
   /// shear_servo the confining stage (servo with γ̇ = 0) until the stress is within tolerance.
   void prepare(const std::function<void(double)>& progress = {});
   /// The loading stage until end_strain (samples recorded). Calls PROGRESS with the strain.
-  void load(const std::function<void(double)>& progress = {});
+  /// With CK, writes checkpoints as it says; returns false when it stopped early
+  /// (CK->stop_after_steps), true when the loading is complete. A restored bed continues where
+  /// its checkpoint was taken.
+  bool load(const std::function<void(double)>& progress = {},
+            const BedCheckpointing* ck = nullptr);
+  bool prepared() const { return prepared_; }
+  bool loaded() const { return loaded_; }
+
+  /// Writes the complete state (engine and bed bookkeeping) to FILE atomically, with
+  /// CONFIG_HASH. The placement is not stored: it is a deterministic function of the spec and
+  /// the source packing, rebuilt by the constructor (the placement RNG is used there only).
+  void save_checkpoint(const std::string& file, const std::string& config_hash) const;
+  /// Restores a checkpoint of a bed built from the same spec and source packing. A different
+  /// CONFIG_HASH, or a file that does not belong to this bed, is an InputError naming FILE.
+  void restore_checkpoint(const std::string& file, const std::string& config_hash);
   /// Results so far (fragments and class fits from the current state).
   BedResult result() const;
 
@@ -199,6 +237,9 @@ class BedSimulation {
   std::vector<BedSample> samples_;
   double wall_s_ = 0;
   long steps_load_ = 0;
+  // Progress of the run (checkpointed).
+  bool prepared_ = false, load_started_ = false, loaded_ = false;
+  long load_step_ = 0;
 };
 
 /// The source packing of SPEC: packing_file, or the generated packing of sphere_radius_m /
@@ -217,11 +258,23 @@ struct BedOutputs {
   bool progress = true;
   std::string config_text;  ///< recorded in summary.json
   std::string config_file;
+  /// Checkpoints: DIR/checkpoint.h5 every checkpoint_every_s wall seconds (0: none); a run
+  /// whose DIR holds a checkpoint with the same config_hash resumes from it, a different hash
+  /// is an InputError (exit 2). The checkpoint is removed once the outputs are written.
+  std::string config_hash;
+  double checkpoint_every_s = 600;
+  long checkpoint_every_steps = 0;
+  long stop_after_steps = -1;  ///< see BedCheckpointing (tests)
 };
 
 /// Builds, prepares and loads the bed. With OUT: DIR/stress.csv (time series of stress, energy,
 /// bonds), DIR/breakage.csv (per-class remaining fractions), DIR/fragments.csv, DIR/psd.csv (feed
 /// and product cumulative passing), DIR/summary.json (version, config, seed, results).
+/// With OUT and a checkpoint in DIR (see BedOutputs), resumes. Returns std::nullopt when the run
+/// stopped early (OUT->stop_after_steps) with a checkpoint written and no other output.
+std::optional<BedResult> run_bed_resumable(const BedSpec& spec, const Packing& source,
+                                           const BedOutputs& out);
+/// run_bed_resumable without an early stop (throws std::logic_error if one is set).
 BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* out = nullptr);
 
 }  // namespace pulvis::dem

@@ -1,6 +1,8 @@
 #include "dem/bed_config.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "common/error.hpp"
 #include "dem/scene_config.hpp"
@@ -28,7 +30,7 @@ int read_int(const TomlTable& t, const std::string& key, int fallback, int lo, i
 BedSpec read_bed_config(const TomlDoc& doc) {
   const TomlTable root = TomlTable::root(doc);
   root.check_keys({"name", "description", "material_file", "material", "bond", "agglomerates",
-                   "feed", "bed", "loading", "run", "study"});
+                   "feed", "bed", "loading", "run", "study", "output"});
   BedSpec s;
   {
     const auto mb = read_scene_material(doc);
@@ -104,6 +106,70 @@ BedSpec read_bed_config(const TomlDoc& doc) {
   s.config_file = doc.file;
   validate(s, doc.file);  // cross-field checks with the same dotted keys
   return s;
+}
+
+BedOutputConfig read_bed_output_config(const TomlDoc& doc) {
+  BedOutputConfig c;
+  const TomlTable root = TomlTable::root(doc);
+  if (auto o = root.optional_table("output")) {
+    o->check_keys({"checkpoint_every_s", "checkpoint_every_steps"});
+    c.checkpoint_every_s =
+        o->non_negative("checkpoint_every_s", o->get_double_or("checkpoint_every_s", 600));
+    const long long n = o->optional_int("checkpoint_every_steps").value_or(0);
+    if (n < 0) o->fail("checkpoint_every_steps", std::to_string(n), "an integer >= 0");
+    c.checkpoint_every_steps = static_cast<long>(n);
+  }
+  return c;
+}
+
+std::string canonical_bed_text(const BedSpec& s) {
+  std::string out;
+  auto put = [&](const std::string& key, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    out += key + " = " + buf + "\n";
+  };
+  const Material& m = s.material;
+  put("material.young_Pa", m.young_Pa);
+  put("material.stiffness_ratio", m.stiffness_ratio);
+  put("material.density_kg_m3", m.density_kg_m3);
+  put("material.friction_deg", m.friction_deg);
+  put("material.normal_cohesion_Pa", m.normal_cohesion_Pa);
+  put("material.shear_cohesion_Pa", m.shear_cohesion_Pa);
+  put("material.alpha_r", m.alpha_r);
+  put("material.alpha_tw", m.alpha_tw);
+  put("material.interaction_ratio", m.interaction_ratio);
+  put("material.restitution", m.restitution);
+  put("bond.area", static_cast<double>(s.bond.area));
+  put("bond.equilibrium", static_cast<double>(s.bond.equilibrium));
+  put("bond.moments", s.bond.moments ? 1 : 0);
+  put("bond.moment_strength_Pa", s.bond.moment_strength_Pa.value_or(-1));
+  out += "agglomerates.packing_file = " + s.packing_file.value_or("") + "\n";
+  put("agglomerates.sphere_radius_m", s.sphere_radius_m);
+  put("agglomerates.r_rel_fuzz", s.r_rel_fuzz);
+  put("agglomerates.packing_seed", static_cast<double>(s.packing_seed));
+  for (const auto& c : s.feed) {
+    put("feed.diameter_m", c.diameter_m);
+    put("feed.mass_fraction", c.mass_fraction);
+  }
+  put("bed.agglomerates", s.agglomerates);
+  put("bed.class_ratio", s.class_ratio);
+  put("bed.solid_fraction", s.solid_fraction);
+  put("bed.prep_strain_rate_1_s", s.prep_strain_rate_1_s);
+  put("loading.mode", static_cast<double>(s.loading));
+  put("loading.strain_rate_1_s", s.strain_rate_1_s);
+  put("loading.end_strain", s.end_strain);
+  put("loading.confining_stress_Pa", s.confining_stress_Pa);
+  put("loading.servo_gain", s.servo_gain);
+  put("loading.servo_max_rate_1_s", s.servo_max_rate_1_s);
+  put("loading.confine_tolerance", s.confine_tolerance);
+  put("loading.confine_max_strain", s.confine_max_strain);
+  put("run.damping", s.damping);
+  put("run.dt_safety", s.dt_safety);
+  out += "run.seed = " + std::to_string(s.seed) + "\n";
+  put("run.servo_every", s.servo_every);
+  put("run.samples", s.samples);
+  return out;
 }
 
 }  // namespace pulvis::dem

@@ -10,4 +10,18 @@ namespace pulvis::dem {
 /// (and [study], read by the program, ignored here). pulvis::InputError on bad input.
 BedSpec read_bed_config(const pulvis::TomlDoc& doc);
 
+/// [output]: checkpoint_every_s (wall seconds between checkpoints while loading, default 600,
+/// 0: none) and checkpoint_every_steps (loading steps between checkpoints, default 0: none).
+struct BedOutputConfig {
+  double checkpoint_every_s = 600;
+  long checkpoint_every_steps = 0;
+};
+BedOutputConfig read_bed_output_config(const pulvis::TomlDoc& doc);
+
+/// Every value of SPEC that changes the trajectory, one `key = value` line each (doubles with 17
+/// digits): the text a checkpoint's config hash covers. Not in it: threads (a resumed run may
+/// use others; it is bit-identical only with the same count), config_file, the [output] table,
+/// comments and layout of the file.
+std::string canonical_bed_text(const BedSpec& spec);
+
 }  // namespace pulvis::dem

@@ -40,6 +40,28 @@ class NeighborList {
   bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell) const;
   std::size_t builds() const { return builds_; }
 
+  /// Everything build() records, for exact checkpoints (dem/checkpoint.cpp).
+  struct State {
+    double skin_m = 0;
+    std::vector<NeighborPair> pairs;
+    std::vector<Vec3> x_build;
+    Mat3 H_build = Mat3::Identity(), H_build_inv = Mat3::Identity();
+    double max_cutoff_m = 0;
+    std::size_t builds = 0;
+  };
+  State state() const {
+    return {skin_m_, pairs_, x_build_, H_build_, H_build_inv_, max_cutoff_m_, builds_};
+  }
+  void restore(State s) {
+    skin_m_ = s.skin_m;
+    pairs_ = std::move(s.pairs);
+    x_build_ = std::move(s.x_build);
+    H_build_ = s.H_build;
+    H_build_inv_ = s.H_build_inv;
+    max_cutoff_m_ = s.max_cutoff_m;
+    builds_ = s.builds;
+  }
+
  private:
   double skin_m_;
   std::vector<NeighborPair> pairs_;

@@ -23,6 +23,9 @@ class PeriodicCell {
   /// Accumulated deformation gradient F = Π(I + L·dt) since construction (unaffected by the
   /// lattice reductions that keep H compact, see reduce()).
   const Mat3& deformation() const { return F_; }
+  /// Restores F from a checkpoint (dem/checkpoint.cpp); H and L come from the constructor and
+  /// set_velocity_gradient.
+  void restore_deformation(const Mat3& F) { F_ = F; }
   double volume_m3() const;
   /// Distance between the two faces spanned by the other two cell vectors, per axis k.
   Vec3 perpendicular_widths_m() const;

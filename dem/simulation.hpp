@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -16,6 +17,10 @@
 #include "dem/plane.hpp"
 #include "dem/scene.hpp"
 #include "dem/vec3.hpp"
+
+namespace pulvis {
+class H5File;
+}
 
 namespace pulvis::dem {
 
@@ -119,6 +124,17 @@ class Simulation {
   std::size_t contact_count() const;  ///< touching unbonded contacts
   const std::vector<Contact>& contacts() const { return contacts_; }
   std::size_t neighbor_rebuilds() const { return nlist_.builds(); }
+
+  // ---- checkpoints (dem/checkpoint.cpp) ----
+  /// Writes the whole dynamic state into GROUP (created) of F: spheres (x, v, ω, f, t), bonds
+  /// with their state and histories, contacts with their shear history, broken-bond events,
+  /// the neighbour list as built, the cell (H, L, F), time, step count, time-step and damping
+  /// settings, threads, energy book. Scenes with planes are not supported (std::logic_error).
+  void save_state(H5File& f, const std::string& group) const;
+  /// Restores what save_state wrote into a Simulation built from the same spheres, material,
+  /// bond options and cell: the next steps are bit-identical to those of the saved run (same
+  /// thread count). A file that does not match these spheres is an InputError naming it.
+  void restore_state(const H5File& f, const std::string& group);
 
  private:
   template <bool Moments, bool Friction, bool Viscous, bool Deform>

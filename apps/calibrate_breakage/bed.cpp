@@ -9,12 +9,14 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "apps/calibrate_breakage/commands.hpp"
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/bed_kernels.hpp"
+#include "coupling/campaign.hpp"
 #include "coupling/kernels_file.hpp"
 #include "dem/bed_config.hpp"
 
@@ -26,6 +28,7 @@ struct BedArgs {
   std::string out = "bed_out";
   std::string impact_kernels;
   int threads = 0;
+  long stop_after_steps = -1;
   bool quiet = false;
   bool study = false;
 };
@@ -36,15 +39,24 @@ struct StudyRow {
   dem::BedResult r;
 };
 
-dem::BedResult run_one(const dem::BedSpec& spec, const TomlDoc& doc, const BedArgs& a,
-                       const std::filesystem::path& dir) {
+/// One bed run into DIR (resuming DIR/checkpoint.h5 if there); std::nullopt when it stopped
+/// early (--stop-after-steps).
+std::optional<dem::BedResult> run_one(const dem::BedSpec& spec, const TomlDoc& doc,
+                                      const BedArgs& a, const std::filesystem::path& dir) {
   const dem::Packing source = dem::bed_source_packing(spec);
   dem::BedOutputs out;
   out.dir = dir.string();
   out.progress = !a.quiet;
   out.config_text = doc.text;
   out.config_file = a.config;
-  dem::BedResult r = dem::run_bed(spec, source, &out);
+  out.config_hash = coupling::fnv1a64_hex(dem::canonical_bed_text(spec));
+  const dem::BedOutputConfig oc = dem::read_bed_output_config(doc);
+  out.checkpoint_every_s = oc.checkpoint_every_s;
+  out.checkpoint_every_steps = oc.checkpoint_every_steps;
+  out.stop_after_steps = a.stop_after_steps;
+  std::optional<dem::BedResult> done = dem::run_bed_resumable(spec, source, out);
+  if (!done) return std::nullopt;
+  dem::BedResult r = std::move(*done);
   coupling::BedKernels k = coupling::bed_kernels(spec, r);
   k.config = doc.text;
   if (!a.impact_kernels.empty())
@@ -87,8 +99,15 @@ int run_bed_command(const BedArgs& a) {
         if (k == "confining_stress_MPa")
           st.fail(k, "", "a shear_servo bed ([loading] mode) for a confining-stress study");
   }
+  dem::read_bed_output_config(doc);  // checked before anything runs
   const std::filesystem::path out(a.out);
-  const dem::BedResult r = run_one(spec, doc, a, out);
+  const std::optional<dem::BedResult> first = run_one(spec, doc, a, out);
+  if (!first) {
+    std::cout << "bed: stopped after " << a.stop_after_steps << " loading steps; checkpoint "
+              << (out / "checkpoint.h5").string() << " (run again to resume)\n";
+    return 0;
+  }
+  const dem::BedResult& r = *first;
   std::cout << "bed: " << r.spheres << " spheres in " << r.parents.size() << " agglomerates, "
             << to_string(spec.loading) << " to strain " << spec.end_strain << ", "
             << r.broken_tension + r.broken_shear + r.broken_moment << " bonds broken, "
@@ -111,7 +130,12 @@ int run_bed_command(const BedArgs& a) {
       }
       dem::validate(s, a.config);
       const auto dir = out / "study" / (key + "_" + std::to_string(k));
-      rows.push_back({key, v, run_one(s, doc, a, dir)});
+      std::optional<dem::BedResult> rk = run_one(s, doc, a, dir);
+      if (!rk) {
+        std::cout << "bed study: stopped in " << dir.string() << " (run again to resume)\n";
+        return 0;
+      }
+      rows.push_back({key, v, std::move(*rk)});
     }
   write_file_atomically(out / "study.csv", [&](std::ostream& o) {
     o.precision(8);
@@ -160,6 +184,8 @@ void register_bed(CLI::App& app, Action& run) {
                   "impact kernels.h5 to compare with at equal specific energy");
   sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
   sub->add_flag("--quiet", args->quiet, "no progress line");
+  sub->add_option("--stop-after-steps", args->stop_after_steps,
+                  "testing: stop after N loading steps, leaving DIR/checkpoint.h5 to resume from");
   sub->callback([&run, args] { run = [args]() -> int { return run_bed_command(*args); }; });
 }
 

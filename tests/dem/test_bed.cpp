@@ -5,6 +5,7 @@
 // run), never with an earlier output of this code.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 
@@ -140,6 +141,79 @@ TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at l
   REQUIRE(slow > 20);  // enough breakage events for a meaningful comparison
   // Quasi-static: the same path in strain; 25 % covers the scatter of a few hundred events.
   CHECK(fast == Approx(slow).epsilon(0.25));
+}
+
+TEST_CASE("bed: a run interrupted at a checkpoint and resumed is bit-identical", "[bed]") {
+  // Truth: the uninterrupted run of the same spec (same thread count). Any state the checkpoint
+  // missed (a contact's shear history, the neighbour list as built, a bond's equilibrium
+  // distance, the servo's L, a partial stress average...) changes the floating-point trajectory
+  // of a breaking bed within a few steps, so bit equality of every sphere, event and sample is
+  // a sharp test.
+  BedSpec spec = servo_spec(4e5, 100, 0.03);
+  spec.samples = 7;
+  const BedResult whole = run_bed(spec, source());
+  const long total = whole.steps;
+  REQUIRE(total > 100);
+  // Stop between servo updates and between samples (partial averages in flight).
+  const long stop = total / 2 + 3;
+  REQUIRE(stop % spec.servo_every != 0);
+
+  const auto dir = std::filesystem::temp_directory_path() / "pulvis_test_bed_resume";
+  std::filesystem::remove_all(dir);
+  BedOutputs out;
+  out.dir = dir.string();
+  out.progress = false;
+  out.config_hash = "hash-a";
+  out.checkpoint_every_s = 0;
+  out.stop_after_steps = stop;
+  REQUIRE_FALSE(run_bed_resumable(spec, source(), out).has_value());
+  REQUIRE(std::filesystem::exists(dir / "checkpoint.h5"));
+
+  SECTION("resumed") {
+    out.stop_after_steps = -1;
+    const std::optional<BedResult> resumed = run_bed_resumable(spec, source(), out);
+    REQUIRE(resumed.has_value());
+    const BedResult& r = *resumed;
+    CHECK_FALSE(std::filesystem::exists(dir / "checkpoint.h5"));  // removed once complete
+    REQUIRE(r.samples.size() == whole.samples.size());
+    const long broken_whole = whole.broken_tension + whole.broken_shear + whole.broken_moment;
+    INFO("bonds broken while loading " << broken_whole);
+    CHECK(broken_whole > 0);  // the comparison covers breakage after the stop
+    CHECK(r.broken_tension == whole.broken_tension);
+    CHECK(r.broken_shear == whole.broken_shear);
+    CHECK(r.broken_moment == whole.broken_moment);
+    CHECK(r.steps == whole.steps);
+    for (std::size_t k = 0; k < r.samples.size(); ++k) {
+      const BedSample &a = r.samples[k], &b = whole.samples[k];
+      INFO("sample " << k);
+      CHECK(a.time_s == b.time_s);
+      CHECK(a.strain == b.strain);
+      CHECK(a.stress_Pa == b.stress_Pa);
+      CHECK(a.velocity_gradient == b.velocity_gradient);
+      CHECK(a.work_cell_J == b.work_cell_J);
+      CHECK(a.work_stress_J == b.work_stress_J);
+      CHECK(a.kinetic_J == b.kinetic_J);
+      CHECK(a.elastic_J == b.elastic_J);
+      CHECK(a.dissipated_J == b.dissipated_J);
+      CHECK(a.bonds_intact == b.bonds_intact);
+      CHECK(a.class_remaining_fraction == b.class_remaining_fraction);
+    }
+    REQUIRE(r.fragments.size() == whole.fragments.size());
+    for (std::size_t f = 0; f < r.fragments.size(); ++f)
+      CHECK(r.fragments[f].mass_kg == whole.fragments[f].mass_kg);
+  }
+  SECTION("a changed config is refused") {
+    out.stop_after_steps = -1;
+    out.config_hash = "hash-b";
+    try {
+      run_bed_resumable(spec, source(), out);
+      FAIL("no error");
+    } catch (const InputError& e) {
+      CHECK(e.key() == "config_hash");
+      CHECK(std::string(e.what()).find("config changed") != std::string::npos);
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("bed: a bed with one agglomerate matches the same agglomerate alone", "[bed]") {
