@@ -5,6 +5,7 @@
 // lock: do all I/O from one thread.
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <hdf5.h>
@@ -62,5 +63,29 @@ class H5File {
   hid_t id_;
   std::string path_;
 };
+
+/// Writes a rows x cols matrix M (anything with rows(), cols() and M(i, j), e.g. Eigen) as a
+/// row-major dataset NAME: doubles, or int32 for an integer matrix.
+template <class Matrix>
+void write_matrix(H5File& f, const std::string& name, const Matrix& m) {
+  using T = std::decay_t<decltype(m(0, 0))>;
+  using Stored = std::conditional_t<std::is_integral_v<T>, std::int32_t, double>;
+  std::vector<Stored> v;
+  v.reserve(static_cast<std::size_t>(m.rows() * m.cols()));
+  for (decltype(m.rows()) i = 0; i < m.rows(); ++i)
+    for (decltype(m.cols()) j = 0; j < m.cols(); ++j) v.push_back(static_cast<Stored>(m(i, j)));
+  f.write(name, v, {static_cast<std::size_t>(m.rows()), static_cast<std::size_t>(m.cols())});
+}
+
+/// Writes a vector V (anything with size() and V[i], e.g. an Eigen vector) as a 1-D dataset
+/// NAME: doubles, or int32 for integers.
+template <class Vector>
+void write_vector(H5File& f, const std::string& name, const Vector& v) {
+  using T = std::decay_t<decltype(v[0])>;
+  using Stored = std::conditional_t<std::is_integral_v<T>, std::int32_t, double>;
+  std::vector<Stored> out;
+  for (decltype(v.size()) i = 0; i < v.size(); ++i) out.push_back(static_cast<Stored>(v[i]));
+  f.write(name, out);
+}
 
 }  // namespace pulvis

@@ -87,32 +87,18 @@ void write_bed_kernels_h5(const std::filesystem::path& file, const BedKernels& k
     f.set_attr("/", "program_version", k.program_version);
     f.set_attr("/", "config", k.config);
     f.set_attr("/", "seed", static_cast<std::int64_t>(k.seed));
-    f.create_group("grid");
-    std::vector<double> up;
-    for (double u : k.grid.upper_m) up.push_back(u * 1e6);
-    f.write("grid/upper_um", up);
-    f.set_attr("grid", "ratio", k.grid.ratio);
+    write_grid_h5(f, k.grid);
     f.create_group("selection");
-    f.write("selection/S_per_s", std::vector<double>(k.S_per_s.data(), k.S_per_s.data() + n));
-    f.write("selection/S_per_strain",
-            std::vector<double>(k.S_per_strain.data(), k.S_per_strain.data() + n));
-    f.write("selection/measured",
-            std::vector<std::int32_t>(k.measured.data(), k.measured.data() + n));
+    write_vector(f, "selection/S_per_s", k.S_per_s);
+    write_vector(f, "selection/S_per_strain", k.S_per_strain);
+    write_vector(f, "selection/measured", k.measured);
     f.create_group("breakage");
-    std::vector<double> b(n * n);
-    std::vector<std::int32_t> ex(n * n);
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t j = 0; j < n; ++j) {
-        b[i * n + j] = k.b(i, j);
-        ex[i * n + j] = k.extrapolated(i, j);
-      }
-    f.write("breakage/b", b, {n, n});
-    f.write("breakage/extrapolated", ex, {n, n});
+    write_matrix(f, "breakage/b", k.b);
+    write_matrix(f, "breakage/extrapolated", k.extrapolated);
     if (k.P_impact.size() == static_cast<Eigen::Index>(n)) {
       f.create_group("comparison");
-      f.write("comparison/P_impact", std::vector<double>(k.P_impact.data(), k.P_impact.data() + n));
-      f.write("comparison/broken_fraction_bed",
-              std::vector<double>(k.broken_fraction_bed.data(), k.broken_fraction_bed.data() + n));
+      write_vector(f, "comparison/P_impact", k.P_impact);
+      write_vector(f, "comparison/broken_fraction_bed", k.broken_fraction_bed);
     }
   });
 }

@@ -33,14 +33,15 @@ Eigen::MatrixXd to_matrix(const std::vector<double>& v, std::size_t n) {
     for (std::size_t j = 0; j < n; ++j) m(i, j) = v[i * n + j];
   return m;
 }
-std::vector<double> from_matrix(const Eigen::MatrixXd& m) {
-  std::vector<double> v;
-  for (Eigen::Index i = 0; i < m.rows(); ++i)
-    for (Eigen::Index j = 0; j < m.cols(); ++j) v.push_back(m(i, j));
-  return v;
-}
-
 }  // namespace
+
+void write_grid_h5(H5File& f, const pbm::SizeGrid& grid) {
+  std::vector<double> upper_um;
+  for (double x : grid.upper_m) upper_um.push_back(x * 1e6);
+  f.create_group("grid");
+  f.write("grid/upper_um", upper_um);
+  f.set_attr("grid/upper_um", "ratio", grid.ratio);
+}
 
 std::string seeds_text(const std::vector<ImpactOutcome>& outcomes) {
   if (outcomes.empty()) return "";
@@ -145,20 +146,11 @@ void write_kernels_h5(const fs::path& file, const Kernels& k) {
     f.write("tn/t", t, {k.cells.size(), k.tn_n.size()});
     f.write("tn/resolved_n_max", resolved);
     if (k.grid) {
-      const std::size_t N = k.grid->size();
-      std::vector<double> upper_um;
-      for (double x : k.grid->upper_m) upper_um.push_back(x * 1e6);
-      f.create_group("grid");
-      f.write("grid/upper_um", upper_um);
-      f.set_attr("grid/upper_um", "ratio", k.grid->ratio);
+      write_grid_h5(f, *k.grid);
       f.create_group("breakage");
-      f.write("breakage/B", from_matrix(k.breakage.B), {N, N});
-      f.write("breakage/b", from_matrix(k.breakage.b), {N, N});
-      std::vector<std::int32_t> flags;
-      for (Eigen::Index i = 0; i < k.breakage.extrapolated.rows(); ++i)
-        for (Eigen::Index j = 0; j < k.breakage.extrapolated.cols(); ++j)
-          flags.push_back(k.breakage.extrapolated(i, j));
-      f.write("breakage/extrapolated", flags, {N, N});
+      write_matrix(f, "breakage/B", k.breakage.B);
+      write_matrix(f, "breakage/b", k.breakage.b);
+      write_matrix(f, "breakage/extrapolated", k.breakage.extrapolated);
     }
     write_outcomes_h5(f, "outcomes", k.outcomes);
   });

@@ -25,6 +25,10 @@
 #include "coupling/impact_outcome.hpp"
 #include "pbm/size_grid.hpp"
 
+namespace pulvis {
+class H5File;
+}
+
 namespace pulvis::coupling {
 
 struct Kernels {
@@ -53,6 +57,10 @@ Kernels build_kernels(const std::vector<ImpactOutcome>& outcomes,
 /// Seeds as text: all of them when there are at most 64, else "N seeds, min .. max; all in
 /// /outcomes/seed".
 std::string seeds_text(const std::vector<ImpactOutcome>& outcomes);
+
+/// Writes GRID as /grid/upper_um [µm] with attribute ratio on the dataset (the layout of
+/// kernels.h5 and bed_kernels.h5).
+void write_grid_h5(H5File& f, const pbm::SizeGrid& grid);
 
 /// Writes FILE (normally DIR/kernels.h5) atomically.
 void write_kernels_h5(const std::filesystem::path& file, const Kernels& k);

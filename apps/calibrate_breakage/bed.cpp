@@ -4,7 +4,9 @@
 // paper's Section 4): DIR/study/<parameter>_<k>/ per run, DIR/study.csv and DIR/study.gp.
 #include "dem/bed.hpp"
 
+#include <algorithm>
 #include <cstdlib>
+#include <string>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -37,6 +39,7 @@ struct StudyRow {
   std::string parameter;
   double value;
   dem::BedResult r;
+  bool base = false;  ///< the config's own run, repeated in each parameter's series
 };
 
 /// One bed run into DIR (resuming DIR/checkpoint.h5 if there); std::nullopt when it stopped
@@ -116,10 +119,23 @@ int run_bed_command(const BedArgs& a) {
 
   std::vector<StudyRow> rows;
   rows.push_back({"base", 0, r});
-  for (const auto& [key, values] : study)
-    for (std::size_t k = 0; k < values.size(); ++k) {
+  for (const auto& [key, values] : study) {
+    // The base run is also a point of every parameter's series (at the config's value): each
+    // series is sorted by value with the base in its place (column `base` = 1).
+    const double base_value = key == "strain_rate_1_s"        ? spec.strain_rate_1_s
+                              : key == "confining_stress_MPa" ? spec.confining_stress_Pa * 1e-6
+                                                              : 1.0;
+    std::vector<std::pair<double, std::size_t>> order;  // value, index in values (npos: base)
+    order.emplace_back(base_value, std::string::npos);
+    for (std::size_t k = 0; k < values.size(); ++k) order.emplace_back(values[k], k);
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (const auto& [v, k] : order) {
+      if (k == std::string::npos) {
+        rows.push_back({key, v, r, true});
+        continue;
+      }
       dem::BedSpec s = spec;
-      const double v = values[k];
       if (key == "strain_rate_1_s") s.strain_rate_1_s = v;
       if (key == "confining_stress_MPa") s.confining_stress_Pa = v * 1e6;
       if (key == "feed_scale")
@@ -137,12 +153,14 @@ int run_bed_command(const BedArgs& a) {
       }
       rows.push_back({key, v, std::move(*rk)});
     }
+  }
   write_file_atomically(out / "study.csv", [&](std::ostream& o) {
     o.precision(8);
     o << "# one-at-a-time operating-parameter study around " << a.config
       << " (base row = the config itself)\n";
     o << "parameter,value,broken_bonds_per_strain,selection_per_strain,"
-         "specific_energy_J_per_kg,mean_pressure_Pa,inertial_number\n";
+         "specific_energy_J_per_kg,mean_pressure_Pa,inertial_number,base,bonds_broken,"
+         "spheres\n";
     for (const auto& row : rows) {
       const auto& s = row.r.samples;
       const double strain = s.empty() ? 0 : s.back().strain;
@@ -152,16 +170,28 @@ int run_bed_command(const BedArgs& a) {
       p /= std::max<std::size_t>(1, s.size() - s.size() / 2);
       o << row.parameter << ',' << row.value << ',' << (strain > 0 ? broken / strain : 0) << ','
         << broken_rate_per_strain(row.r) << ',' << row.r.specific_energy_J_per_kg << ',' << p << ','
-        << (s.empty() ? 0 : s.back().inertial_number) << '\n';
+        << (s.empty() ? 0 : s.back().inertial_number) << ',' << (row.base ? 1 : 0) << ','
+        << broken << ',' << row.r.spheres << '\n';
     }
   });
   write_file_atomically(out / "study.gp", [&](std::ostream& o) {
     o << "# gnuplot " << (out / "study.gp").string() << " -> study.png\n"
-      << "set terminal pngcairo size 1200,800\nset output 'study.png'\nset datafile separator ','\n"
-      << "set multiplot layout 2,2\nset logscale y\nset ylabel 'broken bonds per unit strain'\n";
-    for (const auto& [key, values] : study)
-      o << "set xlabel '" << key << "'\nplot 'study.csv' using ($0>0 && strcol(1) eq '" << key
-        << "' ? $2 : 1/0):3 with linespoints title '" << key << "'\n";
+      << "set terminal pngcairo size 1200,800 noenhanced\nset output 'study.png'\n"
+      << "set datafile separator ','\nset key top left\nset multiplot layout 2,2 title '"
+      << "bed study around " << std::filesystem::path(a.config).filename().string()
+      << " (filled: the config itself)'\nset logscale y\nset logscale y2\n"
+      << "set ylabel 'selection per unit strain S_gamma [1/strain]'\n"
+      << "set y2label 'broken bonds per unit strain'\nset ytics nomirror\nset y2tics\n";
+    for (const auto& [key, values] : study) {
+      const std::string sel = "(strcol(1) eq '" + key + "' ? $2 : 1/0)";
+      const std::string base = "(strcol(1) eq '" + key + "' && $8 == 1 ? $2 : 1/0)";
+      o << "set xlabel '" << key << "'\n"
+        << (key == "strain_rate_1_s" || key == "confining_stress_MPa" ? "set logscale x\n"
+                                                                       : "unset logscale x\n")
+        << "plot 'study.csv' using " << sel << ":4 with linespoints pt 6 lw 2 title 'S_gamma', "
+        << "'' using " << base << ":4 with points pt 7 ps 1.5 notitle, "
+        << "'' using " << sel << ":3 axes x1y2 with linespoints pt 4 dt 2 title 'broken bonds'\n";
+    }
     o << "unset multiplot\n";
   });
   const std::string cmd = "cd '" + out.string() + "' && gnuplot study.gp > /dev/null 2>&1";

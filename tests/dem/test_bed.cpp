@@ -116,17 +116,17 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
 TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I",
           "[bed][bed-rate]") {
   auto run = [](double rate) {
-    BedSpec s = servo_spec(4e5, rate, 0.05);
+    BedSpec s = servo_spec(4e5, rate, 0.1);
     s.feed = {{0.7e-3, 1.0}};
-    s.agglomerates = 8;
-    s.confining_stress_Pa = 2e5;
+    s.agglomerates = 10;
+    s.prep_strain_rate_1_s = 2000;  // the same preparation for both rates
     s.samples = 10;
     BedSimulation bed(s, source());
     bed.prepare();
     bed.load();
     return bed.result();
   };
-  const BedResult slow = run(10), fast = run(30);
+  const BedResult slow = run(5), fast = run(15);
   auto broken = [](const BedResult& r) {
     return double(r.broken_tension + r.broken_shear + r.broken_moment);
   };
