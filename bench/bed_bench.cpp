@@ -3,12 +3,21 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <iostream>
 
 #include "common/cli_main.hpp"
 #include "dem/bed.hpp"
 
 using namespace pulvis::dem;
+
+namespace {
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   return pulvis::run_main("bed_bench", [&]() -> int {
@@ -55,17 +64,24 @@ int main(int argc, char** argv) {
     s.samples = 10;
     s.confine_max_strain = 1e-9;  // no confining stage: only the loading is timed
     std::printf("# source packing: %zu spheres in %.1f s\n", src.size(), t_pack);
-    std::printf("threads,spheres,agglomerates,steps,wall_s,particle_steps_per_s\n");
+    std::printf(
+        "threads,spheres,agglomerates,steps,wall_s,particle_steps_per_s,cpu_s,"
+        "particle_steps_per_cpu_s\n");
     for (int nt : threads) {
       s.threads = nt;
       const double dt = BedSimulation(s, src).sim().time_step();
       s.end_strain = s.strain_rate_1_s * dt * static_cast<double>(steps);
       BedSimulation run(s, src);
       run.prepare();
+      // Process CPU time of the loading (all threads): on a loaded machine the wall-clock
+      // throughput understates the code, the CPU throughput does not depend on other jobs.
+      const double cpu0 = cpu_seconds();
       run.load();
+      const double cpu = cpu_seconds() - cpu0;
       const BedResult r = run.result();
-      std::printf("%d,%zu,%zu,%ld,%.3f,%.4g\n", nt, r.spheres, r.parents.size(), r.steps, r.wall_s,
-                  r.particle_steps_per_s);
+      std::printf("%d,%zu,%zu,%ld,%.3f,%.4g,%.3f,%.4g\n", nt, r.spheres, r.parents.size(), r.steps,
+                  r.wall_s, r.particle_steps_per_s, cpu,
+                  cpu > 0 ? double(r.spheres) * double(r.steps) / cpu : 0.0);
       std::fflush(stdout);
     }
     return 0;
