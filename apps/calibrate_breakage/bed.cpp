@@ -197,7 +197,9 @@ int run_bed_command(const BedArgs& a) {
   const std::string cmd = "cd '" + out.string() + "' && gnuplot study.gp > /dev/null 2>&1";
   if (std::system(cmd.c_str()) != 0)
     std::cerr << "bed: gnuplot failed or is missing; study.csv and study.gp are written\n";
-  std::cout << "bed study: " << rows.size() << " runs -> " << (out / "study.csv").string() << "\n";
+  std::size_t runs = 0;
+  for (const auto& row : rows) runs += !row.base;
+  std::cout << "bed study: " << runs << " runs -> " << (out / "study.csv").string() << "\n";
   return 0;
 }
 

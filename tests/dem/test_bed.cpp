@@ -113,8 +113,15 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
   CHECK(b.work_stress_J == Approx(input).epsilon(0.10));
 }
 
+// Hidden ([.], about 1-2 CPU minutes: too slow for CI): 10 agglomerates of 0.7 mm (237
+// spheres), σ_c = 0.4 MPa, confined shear under 0.1 MPa to γ = 0.1 at 5 and 15 1/s (a factor
+// 3); I = γ̇·D·sqrt(ρ/p) ≈ 5·7e-4·sqrt(1350/1e5) ≈ 4e-4 and 1.2e-3 at the target pressure
+// (larger at the bed's lower mean pressure). The same preparation for both (fixed prep rate).
+// Tolerance: the broken-bond counts N ≈ 100-200 fluctuate at least like Poisson counts, the
+// difference of two by sqrt(N1 + N2) ≈ 10-14 % of N; 25 % is about 2 sigma. Run it with
+// `test_dem "[bed-slow]"`; the result measured once is in docs/bed.md.
 TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I",
-          "[bed][bed-rate]") {
+          "[.][bed-slow]") {
   auto run = [](double rate) {
     BedSpec s = servo_spec(4e5, rate, 0.1);
     s.feed = {{0.7e-3, 1.0}};
