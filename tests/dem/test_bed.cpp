@@ -113,8 +113,8 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
   CHECK(b.work_stress_J == Approx(input).epsilon(0.10));
 }
 
-// Hidden ([.]: more than 5 CPU minutes, too slow for CI; not completed once): 10 agglomerates of 0.7 mm (237
-// spheres), σ_c = 0.4 MPa, confined shear under 0.1 MPa to γ = 0.1 at 5 and 15 1/s (a factor
+// Hidden ([.]: more than 5 CPU minutes, too slow for CI; not completed once): 10 agglomerates
+// of 0.7 mm (237 spheres), σ_c = 0.4 MPa, confined shear under 0.1 MPa to γ = 0.1 at 5 and 15 1/s (a factor
 // 3); I = γ̇·D·sqrt(ρ/p) ≈ 5·7e-4·sqrt(1350/1e5) ≈ 4e-4 and 1.2e-3 at the target pressure
 // (larger at the bed's lower mean pressure). The same preparation for both (fixed prep rate).
 // Tolerance: the broken-bond counts N ≈ 100-200 fluctuate at least like Poisson counts, the
