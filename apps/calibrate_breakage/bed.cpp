@@ -4,17 +4,21 @@
 // paper's Section 4): DIR/study/<parameter>_<k>/ per run, DIR/study.csv and DIR/study.gp.
 #include "dem/bed.hpp"
 
+#include <algorithm>
 #include <cstdlib>
+#include <string>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "apps/calibrate_breakage/commands.hpp"
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/bed_kernels.hpp"
+#include "coupling/campaign.hpp"
 #include "coupling/kernels_file.hpp"
 #include "dem/bed_config.hpp"
 
@@ -26,6 +30,7 @@ struct BedArgs {
   std::string out = "bed_out";
   std::string impact_kernels;
   int threads = 0;
+  long stop_after_steps = -1;
   bool quiet = false;
   bool study = false;
 };
@@ -34,17 +39,27 @@ struct StudyRow {
   std::string parameter;
   double value;
   dem::BedResult r;
+  bool base = false;  ///< the config's own run, repeated in each parameter's series
 };
 
-dem::BedResult run_one(const dem::BedSpec& spec, const TomlDoc& doc, const BedArgs& a,
-                       const std::filesystem::path& dir) {
+/// One bed run into DIR (resuming DIR/checkpoint.h5 if there); std::nullopt when it stopped
+/// early (--stop-after-steps).
+std::optional<dem::BedResult> run_one(const dem::BedSpec& spec, const TomlDoc& doc,
+                                      const BedArgs& a, const std::filesystem::path& dir) {
   const dem::Packing source = dem::bed_source_packing(spec);
   dem::BedOutputs out;
   out.dir = dir.string();
   out.progress = !a.quiet;
   out.config_text = doc.text;
   out.config_file = a.config;
-  dem::BedResult r = dem::run_bed(spec, source, &out);
+  out.config_hash = coupling::fnv1a64_hex(dem::canonical_bed_text(spec));
+  const dem::BedOutputConfig oc = dem::read_bed_output_config(doc);
+  out.checkpoint_every_s = oc.checkpoint_every_s;
+  out.checkpoint_every_steps = oc.checkpoint_every_steps;
+  out.stop_after_steps = a.stop_after_steps;
+  std::optional<dem::BedResult> done = dem::run_bed_resumable(spec, source, out);
+  if (!done) return std::nullopt;
+  dem::BedResult r = std::move(*done);
   coupling::BedKernels k = coupling::bed_kernels(spec, r);
   k.config = doc.text;
   if (!a.impact_kernels.empty())
@@ -87,8 +102,15 @@ int run_bed_command(const BedArgs& a) {
         if (k == "confining_stress_MPa")
           st.fail(k, "", "a shear_servo bed ([loading] mode) for a confining-stress study");
   }
+  dem::read_bed_output_config(doc);  // checked before anything runs
   const std::filesystem::path out(a.out);
-  const dem::BedResult r = run_one(spec, doc, a, out);
+  const std::optional<dem::BedResult> first = run_one(spec, doc, a, out);
+  if (!first) {
+    std::cout << "bed: stopped after " << a.stop_after_steps << " loading steps; checkpoint "
+              << (out / "checkpoint.h5").string() << " (run again to resume)\n";
+    return 0;
+  }
+  const dem::BedResult& r = *first;
   std::cout << "bed: " << r.spheres << " spheres in " << r.parents.size() << " agglomerates, "
             << to_string(spec.loading) << " to strain " << spec.end_strain << ", "
             << r.broken_tension + r.broken_shear + r.broken_moment << " bonds broken, "
@@ -97,10 +119,23 @@ int run_bed_command(const BedArgs& a) {
 
   std::vector<StudyRow> rows;
   rows.push_back({"base", 0, r});
-  for (const auto& [key, values] : study)
-    for (std::size_t k = 0; k < values.size(); ++k) {
+  for (const auto& [key, values] : study) {
+    // The base run is also a point of every parameter's series (at the config's value): each
+    // series is sorted by value with the base in its place (column `base` = 1).
+    const double base_value = key == "strain_rate_1_s"        ? spec.strain_rate_1_s
+                              : key == "confining_stress_MPa" ? spec.confining_stress_Pa * 1e-6
+                                                              : 1.0;
+    std::vector<std::pair<double, std::size_t>> order;  // value, index in values (npos: base)
+    order.emplace_back(base_value, std::string::npos);
+    for (std::size_t k = 0; k < values.size(); ++k) order.emplace_back(values[k], k);
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (const auto& [v, k] : order) {
+      if (k == std::string::npos) {
+        rows.push_back({key, v, r, true});
+        continue;
+      }
       dem::BedSpec s = spec;
-      const double v = values[k];
       if (key == "strain_rate_1_s") s.strain_rate_1_s = v;
       if (key == "confining_stress_MPa") s.confining_stress_Pa = v * 1e6;
       if (key == "feed_scale")
@@ -111,14 +146,21 @@ int run_bed_command(const BedArgs& a) {
       }
       dem::validate(s, a.config);
       const auto dir = out / "study" / (key + "_" + std::to_string(k));
-      rows.push_back({key, v, run_one(s, doc, a, dir)});
+      std::optional<dem::BedResult> rk = run_one(s, doc, a, dir);
+      if (!rk) {
+        std::cout << "bed study: stopped in " << dir.string() << " (run again to resume)\n";
+        return 0;
+      }
+      rows.push_back({key, v, std::move(*rk)});
     }
+  }
   write_file_atomically(out / "study.csv", [&](std::ostream& o) {
     o.precision(8);
     o << "# one-at-a-time operating-parameter study around " << a.config
       << " (base row = the config itself)\n";
     o << "parameter,value,broken_bonds_per_strain,selection_per_strain,"
-         "specific_energy_J_per_kg,mean_pressure_Pa,inertial_number\n";
+         "specific_energy_J_per_kg,mean_pressure_Pa,inertial_number,base,bonds_broken,"
+         "spheres\n";
     for (const auto& row : rows) {
       const auto& s = row.r.samples;
       const double strain = s.empty() ? 0 : s.back().strain;
@@ -128,22 +170,36 @@ int run_bed_command(const BedArgs& a) {
       p /= std::max<std::size_t>(1, s.size() - s.size() / 2);
       o << row.parameter << ',' << row.value << ',' << (strain > 0 ? broken / strain : 0) << ','
         << broken_rate_per_strain(row.r) << ',' << row.r.specific_energy_J_per_kg << ',' << p << ','
-        << (s.empty() ? 0 : s.back().inertial_number) << '\n';
+        << (s.empty() ? 0 : s.back().inertial_number) << ',' << (row.base ? 1 : 0) << ','
+        << broken << ',' << row.r.spheres << '\n';
     }
   });
   write_file_atomically(out / "study.gp", [&](std::ostream& o) {
     o << "# gnuplot " << (out / "study.gp").string() << " -> study.png\n"
-      << "set terminal pngcairo size 1200,800\nset output 'study.png'\nset datafile separator ','\n"
-      << "set multiplot layout 2,2\nset logscale y\nset ylabel 'broken bonds per unit strain'\n";
-    for (const auto& [key, values] : study)
-      o << "set xlabel '" << key << "'\nplot 'study.csv' using ($0>0 && strcol(1) eq '" << key
-        << "' ? $2 : 1/0):3 with linespoints title '" << key << "'\n";
+      << "set terminal pngcairo size 1200,800 noenhanced\nset output 'study.png'\n"
+      << "set datafile separator ','\nset key top left\nset multiplot layout 2,2 title '"
+      << "bed study around " << std::filesystem::path(a.config).filename().string()
+      << " (filled: the config itself)'\nset logscale y\nset logscale y2\n"
+      << "set ylabel 'selection per unit strain S_gamma [1/strain]'\n"
+      << "set y2label 'broken bonds per unit strain'\nset ytics nomirror\nset y2tics\n";
+    for (const auto& [key, values] : study) {
+      const std::string sel = "(strcol(1) eq '" + key + "' ? $2 : 1/0)";
+      const std::string base = "(strcol(1) eq '" + key + "' && $8 == 1 ? $2 : 1/0)";
+      o << "set xlabel '" << key << "'\n"
+        << (key == "strain_rate_1_s" || key == "confining_stress_MPa" ? "set logscale x\n"
+                                                                       : "unset logscale x\n")
+        << "plot 'study.csv' using " << sel << ":4 with linespoints pt 6 lw 2 title 'S_gamma', "
+        << "'' using " << base << ":4 with points pt 7 ps 1.5 notitle, "
+        << "'' using " << sel << ":3 axes x1y2 with linespoints pt 4 dt 2 title 'broken bonds'\n";
+    }
     o << "unset multiplot\n";
   });
   const std::string cmd = "cd '" + out.string() + "' && gnuplot study.gp > /dev/null 2>&1";
   if (std::system(cmd.c_str()) != 0)
     std::cerr << "bed: gnuplot failed or is missing; study.csv and study.gp are written\n";
-  std::cout << "bed study: " << rows.size() << " runs -> " << (out / "study.csv").string() << "\n";
+  std::size_t runs = 0;
+  for (const auto& row : rows) runs += !row.base;
+  std::cout << "bed study: " << runs << " runs -> " << (out / "study.csv").string() << "\n";
   return 0;
 }
 
@@ -160,6 +216,8 @@ void register_bed(CLI::App& app, Action& run) {
                   "impact kernels.h5 to compare with at equal specific energy");
   sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
   sub->add_flag("--quiet", args->quiet, "no progress line");
+  sub->add_option("--stop-after-steps", args->stop_after_steps,
+                  "testing: stop after N loading steps, leaving DIR/checkpoint.h5 to resume from");
   sub->callback([&run, args] { run = [args]() -> int { return run_bed_command(*args); }; });
 }
 
