@@ -1,5 +1,7 @@
 #include "dem/neighbor_list.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -21,7 +23,8 @@ inline int floor_div(int a, int n) {
 }  // namespace
 
 std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
-                                     const PeriodicCell* cell, double factor, double extra_m) {
+                                     const PeriodicCell* cell, double factor, double extra_m,
+                                     int threads) {
   const std::size_t n = x.size();
   std::vector<NeighborPair> out;
   if (n < 2) return out;
@@ -88,51 +91,71 @@ std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vect
           std::uint32_t(p);
   }
 
-  std::vector<NeighborPair> mine;
-  for (std::size_t i = 0; i < n; ++i) {
-    mine.clear();
-    for (int oz = -reach[2]; oz <= reach[2]; ++oz)
-      for (int oy = -reach[1]; oy <= reach[1]; ++oy)
-        for (int ox = -reach[0]; ox <= reach[0]; ++ox) {
-          const int o[3] = {ox, oy, oz};
-          int t[3];
-          Vec3i img;
-          bool skip = false;
-          for (int a = 0; a < 3; ++a) {
-            const int ta = bin_of[i][a] + o[a];
-            if (cell) {
-              img[a] = floor_div(ta, nb[a]);
-              t[a] = ta - img[a] * nb[a];
-            } else {
-              img[a] = 0;
-              t[a] = ta;
-              if (ta < 0 || ta >= nb[a]) skip = true;
+  // Each thread scans a contiguous block of spheres i and the blocks are concatenated in
+  // order, so the list (sorted by i, then j, k) is the same for every thread count.
+  auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst) {
+    std::vector<NeighborPair> mine;
+    for (std::size_t i = i_lo; i < i_hi; ++i) {
+      mine.clear();
+      for (int oz = -reach[2]; oz <= reach[2]; ++oz)
+        for (int oy = -reach[1]; oy <= reach[1]; ++oy)
+          for (int ox = -reach[0]; ox <= reach[0]; ++ox) {
+            const int o[3] = {ox, oy, oz};
+            int t[3];
+            Vec3i img;
+            bool skip = false;
+            for (int a = 0; a < 3; ++a) {
+              const int ta = bin_of[i][a] + o[a];
+              if (cell) {
+                img[a] = floor_div(ta, nb[a]);
+                t[a] = ta - img[a] * nb[a];
+              } else {
+                img[a] = 0;
+                t[a] = ta;
+                if (ta < 0 || ta >= nb[a]) skip = true;
+              }
+            }
+            if (skip) continue;
+            const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
+            for (std::uint32_t q = start[b]; q < start[b + 1]; ++q) {
+              const std::size_t j = order[q];
+              if (j <= i) continue;
+              Vec3i k = Vec3i::Zero();
+              Vec3 r = x[j] - x[i];
+              if (cell) {
+                k = img - wrap[j] + wrap[i];
+                r += cell->shift(k);
+              }
+              const double c = factor * (radius[i] + radius[j]) + extra_m;
+              if (r.squaredNorm() < c * c) mine.push_back({std::int32_t(i), std::int32_t(j), k});
             }
           }
-          if (skip) continue;
-          const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
-          for (std::uint32_t q = start[b]; q < start[b + 1]; ++q) {
-            const std::size_t j = order[q];
-            if (j <= i) continue;
-            Vec3i k = Vec3i::Zero();
-            Vec3 r = x[j] - x[i];
-            if (cell) {
-              k = img - wrap[j] + wrap[i];
-              r += cell->shift(k);
-            }
-            const double c = factor * (radius[i] + radius[j]) + extra_m;
-            if (r.squaredNorm() < c * c) mine.push_back({std::int32_t(i), std::int32_t(j), k});
-          }
-        }
-    std::sort(mine.begin(), mine.end(), pair_less);
-    out.insert(out.end(), mine.begin(), mine.end());
+      std::sort(mine.begin(), mine.end(), pair_less);
+      dst.insert(dst.end(), mine.begin(), mine.end());
+    }
+  };
+  // Fewer than ~1000 spheres per thread is not worth a parallel region.
+  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  if (nt == 1) {
+    scan(0, n, out);
+    return out;
   }
+  std::vector<std::vector<NeighborPair>> part(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt)
+  {
+    const std::size_t t = std::size_t(omp_get_thread_num());
+    scan(n * t / std::size_t(nt), n * (t + 1) / std::size_t(nt), part[t]);
+  }
+  std::size_t total = 0;
+  for (const auto& pt : part) total += pt.size();
+  out.reserve(total);
+  for (const auto& pt : part) out.insert(out.end(), pt.begin(), pt.end());
   return out;
 }
 
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,
-                         const PeriodicCell* cell) {
-  pairs_ = find_pairs(x, radius, cell, 1.0, skin_m_);
+                         const PeriodicCell* cell, int threads) {
+  pairs_ = find_pairs(x, radius, cell, 1.0, skin_m_, threads);
   x_build_ = x;
   H_build_ = cell ? cell->H() : Mat3::Identity();
   H_build_inv_ = cell ? cell->H_inv() : Mat3::Identity();
@@ -141,7 +164,8 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
   ++builds_;
 }
 
-bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell) const {
+bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell,
+                                 int threads) const {
   if (x.size() != x_build_.size()) return true;
   // A pair separation r = A·r_build + δ_j - δ_i with A = H·H_build⁻¹ the affine map of the cell
   // and δ the displacement relative to it, so |r| - |r_build| <= ||A - I||·|r_build| + 2·max|δ|.
@@ -155,14 +179,12 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   const double budget = skin_m_ - strain * max_cutoff_m_;
   if (budget <= 0) return true;
   const double lim2 = 0.25 * budget * budget;
-  const std::size_t n = x.size();
-  bool moved = false;
-  if (cell) {
-    for (std::size_t p = 0; p < n && !moved; ++p)
-      moved = (x[p] - A * x_build_[p]).squaredNorm() > lim2;
-  } else {
-    for (std::size_t p = 0; p < n && !moved; ++p) moved = (x[p] - x_build_[p]).squaredNorm() > lim2;
-  }
+  const std::ptrdiff_t n = std::ptrdiff_t(x.size());
+  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  bool moved = false;  // a logical or: the same answer in any order
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(|| : moved)
+  for (std::ptrdiff_t p = 0; p < n; ++p)
+    moved = moved || (x[p] - A * x_build_[p]).squaredNorm() > lim2;
   return moved;
 }
 

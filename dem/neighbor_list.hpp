@@ -20,8 +20,10 @@ struct NeighborPair {
 /// All pairs with |x_j - x_i + H·k| < factor·(R_i + R_j) + extra_m, sorted by (i, j, k).
 /// Without a cell (nullptr) the search is open (bins over the bounding box).
 /// Periodic: positions must lie inside the cell within a small tolerance (wrapped).
+/// `threads` OpenMP threads share the spheres; the result does not depend on their number.
 std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
-                                     const PeriodicCell* cell, double factor, double extra_m);
+                                     const PeriodicCell* cell, double factor, double extra_m,
+                                     int threads = 1);
 
 class NeighborList {
  public:
@@ -31,13 +33,13 @@ class NeighborList {
 
   /// Pairs within R_i + R_j + skin; records the build state for needs_rebuild.
   void build(const std::vector<Vec3>& x, const std::vector<double>& radius,
-             const PeriodicCell* cell);
+             const PeriodicCell* cell, int threads = 1);
   const std::vector<NeighborPair>& pairs() const { return pairs_; }
 
   /// True when some pair may have come within contact unseen since the build: twice the largest
   /// displacement relative to the affine motion of the cell, plus the strain of the cell times
   /// the cutoff, exceeds the skin (see neighbor_list.cpp).
-  bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell) const;
+  bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell, int threads = 1) const;
   std::size_t builds() const { return builds_; }
 
  private:

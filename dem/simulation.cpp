@@ -115,7 +115,8 @@ std::size_t Simulation::create_bonds() {
   if (cell_) wrap_positions();
   // d <= γ·(R_i + R_j): a relative tolerance of 1e-12 keeps exactly touching lattice pairs.
   const double gamma = mat_.interaction_ratio * (1.0 + 1e-12);
-  const auto pairs = find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0);
+  const auto pairs =
+      find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0, threads_);
   const double E = mat_.young_Pa;
   bonds_.reserve(pairs.size());
   for (const auto& pr : pairs) {
@@ -261,7 +262,7 @@ void Simulation::rebuild_neighbors() {
         std::accumulate(p_.radius.begin(), p_.radius.end(), 0.0) / double(p_.size());
     nlist_.set_skin(0.2 * mean_r);
   }
-  nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr);
+  nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, threads_);
 
   // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
   // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
@@ -290,33 +291,62 @@ void Simulation::rebuild_neighbors() {
     bonds_[kept++] = b;
   }
   bonds_.resize(kept);
-  std::sort(hist.begin(), hist.end(), [](const Hist& a, const Hist& b) { return a.key < b.key; });
-  std::sort(bonded.begin(), bonded.end());
+  // Both come out of the previous list in key order unless wrapping changed an image offset.
+  const auto hist_less = [](const Hist& a, const Hist& b) { return a.key < b.key; };
+  if (!std::is_sorted(hist.begin(), hist.end(), hist_less))
+    std::sort(hist.begin(), hist.end(), hist_less);
+  if (!std::is_sorted(bonded.begin(), bonded.end())) std::sort(bonded.begin(), bonded.end());
 
+  // New contacts: every listed pair that is not a bond, with its carried-over history. Each
+  // thread merges a contiguous block of the (sorted) pair list; blocks are joined in order, so
+  // the contact list does not depend on the thread count.
   const auto& pairs = nlist_.pairs();
-  contacts_.clear();
-  contacts_.reserve(pairs.size());
   const double E = mat_.young_Pa;
-  std::size_t ih = 0, ib = 0;
-  for (const auto& pr : pairs) {
-    const Key key = key_of(pr.i, pr.j, pr.k);
-    while (ib < bonded.size() && bonded[ib] < key) ++ib;
-    if (ib < bonded.size() && bonded[ib] == key) continue;
-    Contact c;
-    c.i = pr.i;
-    c.j = pr.j;
-    c.k = pr.k;
-    const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
-    c.kn = normal_stiffness(E, Ri, E, Rj);
-    const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
-    c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
-    while (ih < hist.size() && hist[ih].key < key) ++ih;
-    if (ih < hist.size() && hist[ih].key == key) {
-      c.fs = hist[ih].fs;
-      c.fn = hist[ih].fn;
-      c.fv = hist[ih].fv;
+  auto make_contacts = [&](std::size_t lo, std::size_t hi, std::vector<Contact>& dst) {
+    if (lo >= hi) return;
+    const Key first = key_of(pairs[lo].i, pairs[lo].j, pairs[lo].k);
+    std::size_t ib = std::size_t(std::lower_bound(bonded.begin(), bonded.end(), first) - bonded.begin());
+    std::size_t ih = std::size_t(
+        std::lower_bound(hist.begin(), hist.end(), Hist{first, Vec3::Zero(), 0, 0}, hist_less) -
+        hist.begin());
+    dst.reserve(dst.size() + (hi - lo));
+    for (std::size_t q = lo; q < hi; ++q) {
+      const NeighborPair& pr = pairs[q];
+      const Key key = key_of(pr.i, pr.j, pr.k);
+      while (ib < bonded.size() && bonded[ib] < key) ++ib;
+      if (ib < bonded.size() && bonded[ib] == key) continue;
+      Contact c;
+      c.i = pr.i;
+      c.j = pr.j;
+      c.k = pr.k;
+      const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
+      c.kn = normal_stiffness(E, Ri, E, Rj);
+      const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
+      c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
+      while (ih < hist.size() && hist[ih].key < key) ++ih;
+      if (ih < hist.size() && hist[ih].key == key) {
+        c.fs = hist[ih].fs;
+        c.fn = hist[ih].fn;
+        c.fv = hist[ih].fv;
+      }
+      dst.push_back(c);
     }
-    contacts_.push_back(c);
+  };
+  contacts_.clear();
+  const int nt = std::clamp(int(pairs.size() / 4096), 1, threads_);
+  if (nt == 1) {
+    make_contacts(0, pairs.size(), contacts_);
+  } else {
+    std::vector<std::vector<Contact>> part(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt)
+    {
+      const std::size_t t = std::size_t(omp_get_thread_num()), m = pairs.size();
+      make_contacts(m * t / std::size_t(nt), m * (t + 1) / std::size_t(nt), part[t]);
+    }
+    std::size_t total = 0;
+    for (const auto& pt : part) total += pt.size();
+    contacts_.reserve(total);
+    for (const auto& pt : part) contacts_.insert(contacts_.end(), pt.begin(), pt.end());
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;
@@ -661,7 +691,7 @@ void Simulation::step() {
       scratch_.size() != std::size_t(threads_))
     prepare_first_step();
   const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
-  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell)) rebuild_neighbors();
+  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell, threads_)) rebuild_neighbors();
 
   const SceneFeatures ft = features();
   const bool viscous = beta_ > 0;
