@@ -182,9 +182,15 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   const std::ptrdiff_t n = std::ptrdiff_t(x.size());
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
   bool moved = false;  // a logical or: the same answer in any order
+  if (cell) {
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(|| : moved)
-  for (std::ptrdiff_t p = 0; p < n; ++p)
-    moved = moved || (x[p] - A * x_build_[p]).squaredNorm() > lim2;
+    for (std::ptrdiff_t p = 0; p < n; ++p)
+      moved = moved || (x[p] - A * x_build_[p]).squaredNorm() > lim2;
+  } else {
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(|| : moved)
+    for (std::ptrdiff_t p = 0; p < n; ++p)
+      moved = moved || (x[p] - x_build_[p]).squaredNorm() > lim2;
+  }
   return moved;
 }
 
