@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <tuple>
+#include <type_traits>
 
 #include "dem/bond_law.hpp"
 #include "dem/contact_law.hpp"
@@ -394,78 +395,79 @@ void Simulation::compute_forces() {
     sc.events.clear();
 #pragma omp barrier
 
+    // One sweep over bonds, one over contacts, both through `sweep`: the pair vector with its
+    // image shift and mean-flow jump, the record's own handling of an ended interaction
+    // (`apart`, true: skip) and kernel (`act`: force on j and pure moment on j), and the
+    // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
+    // lies along n (no arm torque) and it has no moment.
+    auto sweep = [&](auto* recs, std::ptrdiff_t count, auto with_torque, auto&& apart,
+                     auto&& act) {
+      constexpr bool WithTorque = decltype(with_torque)::value;
 #pragma omp for schedule(static) nowait
-    for (std::ptrdiff_t q = 0; q < nbonds; ++q) {
-      Bond& b = bonds[q];
-      const int i = b.i, j = b.j;
-      Vec3 r = x[j] - x[i];
-      Vec3 vj = v[j];
-      Vec3 s = Vec3::Zero();
-      if (periodic && !b.k.isZero()) {
-        s = H * b.k.cast<double>();
-        r += s;
-        if constexpr (Deform) vj += L * s;
-      }
-      const double d2 = r.squaredNorm();
-      if (!b.intact && d2 >= (R[i] + R[j]) * (R[i] + R[j])) {
-        b.fn = 0;
-        b.fs.setZero();
-        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vj - v[i], dt);
-        continue;
-      }
-      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
-      Vec3 force, moment = Vec3::Zero();
-      if (b.intact) {
-        const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
-        force = st.force_on_j;
-        if constexpr (Moments) moment = st.moment_on_j;
-        if (st.broke != BreakMode::none) {
-          released += st.released_J;
-          sc.events.push_back({now, i, j, st.broke});
+      for (std::ptrdiff_t q = 0; q < count; ++q) {
+        auto& c = recs[q];
+        const int i = c.i, j = c.j;
+        Vec3 r = x[j] - x[i];
+        Vec3 vj = v[j];
+        Vec3 s = Vec3::Zero();
+        if (periodic && !c.k.isZero()) {
+          s = H * c.k.template cast<double>();
+          r += s;
+          if constexpr (Deform) vj += L * s;
         }
-      } else {
-        force = broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke);
+        const double d2 = r.squaredNorm();
+        if (apart(c, d2, r, vj - v[i])) continue;
+        const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
+        const auto [force, moment] = act(c, g);
+        F[i] -= force;
+        F[j] += force;
+        if constexpr (WithTorque) {
+          const Vec3 nxf = g.n.cross(force);
+          T[i] -= g.arm_i_m * nxf + moment;
+          T[j] += moment - g.arm_j_m * nxf;
+        }
+        if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
       }
-      F[i] -= force;
-      F[j] += force;
-      const Vec3 nxf = g.n.cross(force);
-      T[i] -= g.arm_i_m * nxf + moment;
-      T[j] += moment - g.arm_j_m * nxf;
-      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
-    }
+    };
+    struct Load {
+      Vec3 force, moment;
+    };
 
-#pragma omp for schedule(static) nowait
-    for (std::ptrdiff_t q = 0; q < ncontacts; ++q) {
-      Contact& c = contacts[q];
-      const int i = c.i, j = c.j;
-      Vec3 r = x[j] - x[i];
-      Vec3 vj = v[j];
-      Vec3 s = Vec3::Zero();
-      if (periodic && !c.k.isZero()) {
-        s = H * c.k.cast<double>();
-        r += s;
-        if constexpr (Deform) vj += L * s;
-      }
-      const double d2 = r.squaredNorm();
-      const double rs = R[i] + R[j];
-      if (d2 >= rs * rs) {
-        c.fn = 0;
-        if constexpr (Friction) c.fs.setZero();
-        // The contact ended: the second half of its last dashpot work (vn has no rotational part).
-        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vj - v[i], dt);
-        continue;
-      }
-      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
-      const Vec3 force = contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke);
-      F[i] -= force;
-      F[j] += force;
-      if constexpr (Friction) {
-        const Vec3 nxf = g.n.cross(force);
-        T[i] -= g.arm_i_m * nxf;
-        T[j] -= g.arm_j_m * nxf;
-      }
-      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
-    }
+    sweep(
+        bonds, nbonds, std::true_type{},
+        [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
+          if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
+          b.fn = 0;
+          b.fs.setZero();
+          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vrel, dt);
+          return true;
+        },
+        [&](Bond& b, const PairGeometry& g) {
+          if (!b.intact) return Load{broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke),
+                                     Vec3::Zero()};
+          const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
+          if (st.broke != BreakMode::none) {
+            released += st.released_J;
+            sc.events.push_back({now, b.i, b.j, st.broke});
+          }
+          return Load{st.force_on_j, Moments ? st.moment_on_j : Vec3::Zero()};
+        });
+
+    sweep(
+        contacts, ncontacts, std::bool_constant<Friction>{},
+        [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
+          const double rs = R[c.i] + R[c.j];
+          if (d2 < rs * rs) return false;
+          c.fn = 0;
+          if constexpr (Friction) c.fs.setZero();
+          // The contact ended: the second half of its last dashpot work (vn has no rotational
+          // part).
+          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vrel, dt);
+          return true;
+        },
+        [&](Contact& c, const PairGeometry& g) {
+          return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
+        });
     sc.friction_J = ke.friction_J;
     sc.viscous_J = ke.viscous_J;
     sc.released_J = released;
