@@ -29,9 +29,9 @@ std::string show(const toml::node& n) {
 }
 }  // namespace
 
-std::string format_number(double v) {
+std::string format_number(double v, int digits) {
   std::ostringstream s;
-  s.precision(10);
+  s.precision(digits);
   s << v;
   return s.str();
 }

@@ -77,6 +77,7 @@ class TomlTable {
   std::string path_;
 };
 
-std::string format_number(double v);
+/// v with `digits` significant digits (default 10: enough to read a config value back).
+std::string format_number(double v, int digits = 10);
 
 }  // namespace pulvis

@@ -15,6 +15,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/progress.hpp"
+#include "common/toml_util.hpp"
 #include "common/version.hpp"
 #include "dem/fragments.hpp"
 #include "dem/packing_rng.hpp"
@@ -29,15 +30,8 @@ constexpr double kRandomClosePacking = 0.64;
 // jamming limit (≈0.38), so the insertion never stalls; denser beds are reached by compression.
 constexpr double kPlacementFraction = 0.25;
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
-
 std::string json_num(double v) {
-  return std::isfinite(v) ? num(v) : "null";
+  return std::isfinite(v) ? format_number(v) : "null";
 }
 
 Packing tile(const Packing& p, int nx, int ny, int nz) {
@@ -113,7 +107,7 @@ void validate(const BedSpec& s, const std::string& src) {
     throw InputError(src, "material", "", e.what());
   }
   auto req = [&](bool ok, const char* key, double v, const std::string& expected) {
-    if (!ok) throw InputError(src, key, num(v), expected);
+    if (!ok) throw InputError(src, key, format_number(v), expected);
   };
   req(!s.feed.empty(), "feed.sizes_mm", 0, "at least one feed size");
   for (std::size_t i = 0; i < s.feed.size(); ++i) {
@@ -269,11 +263,11 @@ BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_
         cp = crop_sphere(source, D, mix_seed(spec_.seed, 0x63726f70ULL + parent_no));
       } catch (const std::invalid_argument& e) {
         throw InputError(
-            src, "feed.sizes_mm", num(D * 1e3),
+            src, "feed.sizes_mm", format_number(D * 1e3),
             std::string("a size whose crop fits the source packing (") + e.what() + ")");
       }
       if (cp.size() < 2)
-        throw InputError(src, "feed.sizes_mm", num(D * 1e3),
+        throw InputError(src, "feed.sizes_mm", format_number(D * 1e3),
                          "a size holding at least 2 spheres of the packing");
       // Keep the largest bonded component (d <= γ_int·(R_i + R_j), MODEL §1.4): surface spheres
       // of a crop that touch nothing would otherwise count as fragments from the start.
@@ -303,7 +297,7 @@ BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_
         cp = std::move(kept);
       }
       if (cp.size() < 2)
-        throw InputError(src, "feed.sizes_mm", num(D * 1e3),
+        throw InputError(src, "feed.sizes_mm", format_number(D * 1e3),
                          "a size holding at least 2 bonded spheres of the packing");
       Crop k;
       k.size_class = static_cast<int>(c);
@@ -331,14 +325,14 @@ BedSimulation::BedSimulation(const BedSpec& spec, const Packing& source) : spec_
   for (const auto& k : crops) bound_max = std::max(bound_max, k.bound_m);
   const double limit = kRandomClosePacking * agg_phi_;
   if (!(spec_.solid_fraction < limit))
-    throw InputError(src, "bed.solid_fraction", num(spec_.solid_fraction),
+    throw InputError(src, "bed.solid_fraction", format_number(spec_.solid_fraction),
                      "below the packing limit 0.64 x (solid fraction inside the agglomerates " +
-                         num(agg_phi_) + ") = " + num(limit) +
+                         format_number(agg_phi_) + ") = " + format_number(limit) +
                          " (random close packing of uncrushed agglomerates)");
   if (2 * bound_max > 0.5 * cell_edge_m_)
-    throw InputError(src, "feed.sizes_mm", num(2 * bound_max * 1e3),
+    throw InputError(src, "feed.sizes_mm", format_number(2 * bound_max * 1e3),
                      "agglomerates no larger than half the cell (cell edge " +
-                         num(cell_edge_m_ * 1e3) +
+                         format_number(cell_edge_m_ * 1e3) +
                          " mm at this solid fraction, MODEL.md 1.7): more agglomerates or a "
                          "lower solid_fraction");
 
@@ -785,7 +779,7 @@ BedResult run_bed(const BedSpec& spec, const Packing& source, const BedOutputs* 
     o.precision(10);
     o << "time_s,strain,specific_energy_J_per_kg";
     for (const auto& c : r.classes) {
-      const std::string d = num(c.diameter_m * 1e6);
+      const std::string d = format_number(c.diameter_m * 1e6);
       o << ",remaining_" << d << "um,broken_kg_" << d << "um";
     }
     o << '\n';

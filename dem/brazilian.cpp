@@ -18,6 +18,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/progress.hpp"
+#include "common/toml_util.hpp"
 #include "common/version.hpp"
 #include "dem/fragments.hpp"
 #include "dem/impact.hpp"
@@ -27,13 +28,6 @@
 
 namespace pulvis::dem {
 namespace {
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 const char* mode_name(BreakMode m) {
   switch (m) {
@@ -57,13 +51,13 @@ void validate_spec(const BrazilianSpec& s) {
     throw InputError(src, "material", "", e.what());
   }
   auto req = [&](bool ok, const char* key, double v, const std::string& expected) {
-    if (!ok) throw InputError(src, key, num(v), expected);
+    if (!ok) throw InputError(src, key, format_number(v, 6), expected);
   };
   req(s.sphere_radius_m > 0, "brazilian.sphere_radius_um", s.sphere_radius_m * 1e6, "> 0");
   req(s.diameter_m >= 12 * s.sphere_radius_m, "brazilian.diameter_mm", s.diameter_m * 1e3,
       "a disc at least 6 spheres across");
   req(s.thickness_m >= 4 * s.sphere_radius_m, "brazilian.thickness_mm", s.thickness_m * 1e3,
-      "a disc at least two spheres thick (" + num(4e3 * s.sphere_radius_m) + " mm)");
+      "a disc at least two spheres thick (" + format_number(4e3 * s.sphere_radius_m, 6) + " mm)");
   req(s.platen_speed_m_s > 0, "brazilian.platen_speed_m_s", s.platen_speed_m_s, "> 0");
   req(s.platen_young_Pa > 0, "brazilian.platen_young_Pa", s.platen_young_Pa, "> 0");
   req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
@@ -140,7 +134,7 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
   disc = largest_bonded_component(disc, spec.material.interaction_ratio);
   if (disc.size() < 4)
     throw InputError(spec.disc_file.value_or("brazilian spec"), "brazilian.diameter_mm",
-                     num(spec.diameter_m * 1e3), "a disc of at least 4 spheres");
+                     format_number(spec.diameter_m * 1e3, 6), "a disc of at least 4 spheres");
 
   Particles parts;
   double ymin = 1e300, ymax = -1e300;
@@ -250,13 +244,6 @@ void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
 
 namespace {
 
-std::string full(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
-
 /// The N specimens at one σ_c, cached by value (Brent re-evaluates its bracket ends).
 class Evaluator {
  public:
@@ -273,10 +260,10 @@ class Evaluator {
       e.specimens.push_back(run_brazilian(s, false));
       if (e.specimens.back().reached_limit)
         throw InputError(c_.config_file.empty() ? "brazilian spec" : c_.config_file,
-                         "brazilian.max_closure_rel", full(s.max_closure_rel),
+                         "brazilian.max_closure_rel", format_number(s.max_closure_rel),
                          "a larger closure limit: specimen " + std::to_string(k) +
                              " did not fail before the platens closed by " +
-                             full(s.max_closure_rel) + "·D at sigma_c = " + full(sigma_c) + " Pa");
+                             format_number(s.max_closure_rel) + "·D at sigma_c = " + format_number(sigma_c) + " Pa");
       const double st = e.specimens.back().tensile_strength_Pa;
       sum += st;
       sum2 += st * st;
@@ -338,11 +325,11 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
   const auto wall0 = std::chrono::steady_clock::now();
   const std::string file = c.config_file.empty() ? "brazilian spec" : c.config_file;
   if (!(c.target_tensile_strength_Pa > 0))
-    throw InputError(file, "measured.tensile_strength_Pa", num(c.target_tensile_strength_Pa),
+    throw InputError(file, "measured.tensile_strength_Pa", format_number(c.target_tensile_strength_Pa, 6),
                      "a positive strength");
-  if (c.specimens < 1) throw InputError(file, "brazilian.specimens", num(c.specimens), ">= 1");
+  if (c.specimens < 1) throw InputError(file, "brazilian.specimens", format_number(c.specimens, 6), ">= 1");
   if (!(c.tolerance_rel > 0))
-    throw InputError(file, "brazilian.tolerance_rel", num(c.tolerance_rel), "> 0");
+    throw InputError(file, "brazilian.tolerance_rel", format_number(c.tolerance_rel, 6), "> 0");
   validate_spec(c.specimen);
   const double target = c.target_tensile_strength_Pa;
   const double tol_Pa = c.tolerance_rel * target;
@@ -357,7 +344,7 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
                             : 3 * target;
   const BrazilianEvaluation& e0 = eval(sigma0);
   if (!(e0.mean_Pa > 0))
-    throw RuntimeError("brazilian: the disc carried no load at sigma_c = " + num(sigma0) + " Pa");
+    throw RuntimeError("brazilian: the disc carried no load at sigma_c = " + format_number(sigma0, 6) + " Pa");
   if (c.quasi_static_check) {
     // Specimen 0 again at half the platen speed: a quasi-static peak does not depend on it.
     // Checked first, so a too fast loading is rejected before the calibration's cost.
@@ -368,11 +355,11 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
     res.quasi_static_change_rel = std::abs(f_slow - f_fast) / f_fast;
     res.quasi_static_ok = res.quasi_static_change_rel <= c.quasi_static_tolerance;
     if (!res.quasi_static_ok)
-      throw InputError(file, "brazilian.platen_speed_m_s", full(c.specimen.platen_speed_m_s),
+      throw InputError(file, "brazilian.platen_speed_m_s", format_number(c.specimen.platen_speed_m_s),
                        "a slower platen: the loading is too fast, the peak force changed by " +
-                           num(100 * res.quasi_static_change_rel) +
+                           format_number(100 * res.quasi_static_change_rel, 6) +
                            " % at half the speed (quasi_static_tolerance = " +
-                           num(100 * c.quasi_static_tolerance) + " %)");
+                           format_number(100 * c.quasi_static_tolerance, 6) + " %)");
   }
 
   // ---- bracket ----
@@ -385,10 +372,10 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
     flo = eval(lo).mean_Pa - target;
     fhi = eval(hi).mean_Pa - target;
     if (flo * fhi > 0)
-      throw InputError(file, "brazilian.bracket_Pa", "[" + full(lo) + ", " + full(hi) + "]",
+      throw InputError(file, "brazilian.bracket_Pa", "[" + format_number(lo) + ", " + format_number(hi) + "]",
                        "a bracket of sigma_c whose simulated sigma_t straddles the target " +
-                           num(target) + " Pa; got sigma_t = " + num(flo + target) + " Pa and " +
-                           num(fhi + target) + " Pa");
+                           format_number(target, 6) + " Pa; got sigma_t = " + format_number(flo + target, 6) + " Pa and " +
+                           format_number(fhi + target, 6) + " Pa");
     done = false;
   } else if (!done) {
     // σ_t is nearly proportional to σ_c: start at σ_c·(target/σ_t) and widen geometrically.
@@ -413,9 +400,9 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
       }
       if (found) break;
       if (expand >= 8)
-        throw RuntimeError("brazilian: no sigma_c between " + num(f.begin()->first) + " and " +
-                           num(f.rbegin()->first) + " Pa reaches the target sigma_t " +
-                           num(target) + " Pa; give brazilian.bracket_Pa");
+        throw RuntimeError("brazilian: no sigma_c between " + format_number(f.begin()->first, 6) + " and " +
+                           format_number(f.rbegin()->first, 6) + " Pa reaches the target sigma_t " +
+                           format_number(target, 6) + " Pa; give brazilian.bracket_Pa");
       // All below target: go above the largest; all above: below the smallest.
       const double x = f.rbegin()->second < 0 ? f.rbegin()->first * step : f.begin()->first / step;
       f[x] = eval(x).mean_Pa - target;
@@ -458,9 +445,9 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
       if (!converged && gsl_root_test_interval(lo, hi, 0, 1e-3) == GSL_SUCCESS) break;
     }
     if (!converged)
-      throw RuntimeError("brazilian: Brent did not reach |sigma_t - target| <= " + num(tol_Pa) +
+      throw RuntimeError("brazilian: Brent did not reach |sigma_t - target| <= " + format_number(tol_Pa, 6) +
                          " Pa within " + std::to_string(res.iterations) +
-                         " iterations (best sigma_c = " + num(root) +
+                         " iterations (best sigma_c = " + format_number(root, 6) +
                          " Pa); raise tolerance_rel, specimens or max_iterations");
     res.bracket_Pa = {lo, hi};
   }
@@ -535,14 +522,14 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
   }
   std::ostringstream hdr;
   hdr << "Calibrated by pulvis " << version << " (calibrate_breakage brazilian)\n"
-      << "from " << c.config_file << ": target sigma_t = " << num(c.target_tensile_strength_Pa)
-      << " Pa, simulated " << num(res.simulated_tensile_strength_Pa) << " +- "
-      << num(res.simulated_std_Pa) << " Pa (std over " << c.specimens << " specimens)\n"
-      << "normal_cohesion_Pa = " << num(res.normal_cohesion_Pa) << " +- "
-      << num(res.normal_cohesion_uncertainty_Pa) << " Pa (std/sqrt(N) through the slope)\n"
-      << "disc: " << num(c.specimen.diameter_m * 1e3) << " mm x "
-      << num(c.specimen.thickness_m * 1e3) << " mm, spheres of "
-      << num(c.specimen.sphere_radius_m * 1e6) << " um radius";
+      << "from " << c.config_file << ": target sigma_t = " << format_number(c.target_tensile_strength_Pa, 6)
+      << " Pa, simulated " << format_number(res.simulated_tensile_strength_Pa, 6) << " +- "
+      << format_number(res.simulated_std_Pa, 6) << " Pa (std over " << c.specimens << " specimens)\n"
+      << "normal_cohesion_Pa = " << format_number(res.normal_cohesion_Pa, 6) << " +- "
+      << format_number(res.normal_cohesion_uncertainty_Pa, 6) << " Pa (std/sqrt(N) through the slope)\n"
+      << "disc: " << format_number(c.specimen.diameter_m * 1e3, 6) << " mm x "
+      << format_number(c.specimen.thickness_m * 1e3, 6) << " mm, spheres of "
+      << format_number(c.specimen.sphere_radius_m * 1e6, 6) << " um radius";
   write_file_atomically(dir / "material.toml", [&](std::ostream& o) {
     o << material_toml(res.material, res.bond, hdr.str());
   });
@@ -551,41 +538,41 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
   write_file_atomically(dir / "calibration.json", [&](std::ostream& o) {
     o << "{\n"
       << "  \"pulvis_version\": " << json_string(version) << ",\n"
-      << "  \"target_tensile_strength_Pa\": " << full(res.target_tensile_strength_Pa) << ",\n"
-      << "  \"simulated_tensile_strength_Pa\": " << full(res.simulated_tensile_strength_Pa) << ",\n"
-      << "  \"simulated_std_Pa\": " << full(res.simulated_std_Pa) << ",\n"
-      << "  \"normal_cohesion_Pa\": " << full(res.normal_cohesion_Pa) << ",\n"
-      << "  \"normal_cohesion_uncertainty_Pa\": " << full(res.normal_cohesion_uncertainty_Pa)
+      << "  \"target_tensile_strength_Pa\": " << format_number(res.target_tensile_strength_Pa) << ",\n"
+      << "  \"simulated_tensile_strength_Pa\": " << format_number(res.simulated_tensile_strength_Pa) << ",\n"
+      << "  \"simulated_std_Pa\": " << format_number(res.simulated_std_Pa) << ",\n"
+      << "  \"normal_cohesion_Pa\": " << format_number(res.normal_cohesion_Pa) << ",\n"
+      << "  \"normal_cohesion_uncertainty_Pa\": " << format_number(res.normal_cohesion_uncertainty_Pa)
       << ",\n"
-      << "  \"shear_cohesion_Pa\": " << full(res.shear_cohesion_Pa) << ",\n"
-      << "  \"shear_to_normal_cohesion\": " << full(c.shear_to_normal_cohesion) << ",\n"
-      << "  \"slope_dsigma_t_dsigma_c\": " << full(res.slope_dsigma_t_dsigma_c) << ",\n"
+      << "  \"shear_cohesion_Pa\": " << format_number(res.shear_cohesion_Pa) << ",\n"
+      << "  \"shear_to_normal_cohesion\": " << format_number(c.shear_to_normal_cohesion) << ",\n"
+      << "  \"slope_dsigma_t_dsigma_c\": " << format_number(res.slope_dsigma_t_dsigma_c) << ",\n"
       << "  \"specimens\": " << c.specimens << ",\n"
       << "  \"seed\": " << c.seed << ",\n"
       << "  \"iterations\": " << res.iterations << ",\n"
       << "  \"evaluations\": " << res.evaluations << ",\n"
-      << "  \"bracket_Pa\": [" << full(res.bracket_Pa[0]) << ", " << full(res.bracket_Pa[1])
+      << "  \"bracket_Pa\": [" << format_number(res.bracket_Pa[0]) << ", " << format_number(res.bracket_Pa[1])
       << "],\n"
-      << "  \"tolerance_rel\": " << full(c.tolerance_rel) << ",\n"
+      << "  \"tolerance_rel\": " << format_number(c.tolerance_rel) << ",\n"
       << "  \"preset\": " << json_string(c.preset) << ",\n"
-      << "  \"diameter_mm\": " << full(c.specimen.diameter_m * 1e3) << ",\n"
-      << "  \"thickness_mm\": " << full(c.specimen.thickness_m * 1e3) << ",\n"
-      << "  \"sphere_radius_um\": " << full(c.specimen.sphere_radius_m * 1e6) << ",\n"
+      << "  \"diameter_mm\": " << format_number(c.specimen.diameter_m * 1e3) << ",\n"
+      << "  \"thickness_mm\": " << format_number(c.specimen.thickness_m * 1e3) << ",\n"
+      << "  \"sphere_radius_um\": " << format_number(c.specimen.sphere_radius_m * 1e6) << ",\n"
       << "  \"spheres_per_specimen\": " << spheres << ",\n"
-      << "  \"platen_speed_m_s\": " << full(c.specimen.platen_speed_m_s) << ",\n"
+      << "  \"platen_speed_m_s\": " << format_number(c.specimen.platen_speed_m_s) << ",\n"
       << "  \"quasi_static_check\": " << (c.quasi_static_check ? "true" : "false") << ",\n"
-      << "  \"quasi_static_change_rel\": " << full(res.quasi_static_change_rel) << ",\n"
-      << "  \"quasi_static_tolerance\": " << full(c.quasi_static_tolerance) << ",\n"
+      << "  \"quasi_static_change_rel\": " << format_number(res.quasi_static_change_rel) << ",\n"
+      << "  \"quasi_static_tolerance\": " << format_number(c.quasi_static_tolerance) << ",\n"
       << "  \"per_specimen_tensile_strength_Pa\": [";
     for (std::size_t k = 0; k < res.final_evaluation.specimens.size(); ++k)
-      o << (k ? ", " : "") << full(res.final_evaluation.specimens[k].tensile_strength_Pa);
+      o << (k ? ", " : "") << format_number(res.final_evaluation.specimens[k].tensile_strength_Pa);
     o << "],\n  \"history\": [";
     for (std::size_t h = 0; h < res.history.size(); ++h)
-      o << (h ? ", " : "") << "{\"normal_cohesion_Pa\": " << full(res.history[h].normal_cohesion_Pa)
-        << ", \"mean_Pa\": " << full(res.history[h].mean_Pa)
-        << ", \"std_Pa\": " << full(res.history[h].std_Pa) << "}";
+      o << (h ? ", " : "") << "{\"normal_cohesion_Pa\": " << format_number(res.history[h].normal_cohesion_Pa)
+        << ", \"mean_Pa\": " << format_number(res.history[h].mean_Pa)
+        << ", \"std_Pa\": " << format_number(res.history[h].std_Pa) << "}";
     o << "],\n"
-      << "  \"wall_s\": " << full(res.wall_s) << ",\n"
+      << "  \"wall_s\": " << format_number(res.wall_s) << ",\n"
       << "  \"config_file\": " << json_string(c.config_file) << ",\n"
       << "  \"config\": " << json_string(c.config_text) << "\n"
       << "}\n";

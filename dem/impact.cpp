@@ -15,6 +15,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/progress.hpp"
+#include "common/toml_util.hpp"
 #include "common/version.hpp"
 #include "dem/fragments.hpp"
 #include "dem/neighbor_list.hpp"
@@ -23,13 +24,6 @@
 
 namespace pulvis::dem {
 namespace {
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
 
 /// Spec checks for callers that build an ImpactSpec in code (the TOML reader checks the same
 /// with file and key).
@@ -42,7 +36,7 @@ void validate_spec(const ImpactSpec& s) {
     throw InputError(src, "material", "", e.what());
   }
   auto req = [&](bool ok, const char* key, double v, const char* expected) {
-    if (!ok) throw InputError(src, key, num(v), expected);
+    if (!ok) throw InputError(src, key, format_number(v), expected);
   };
   req(s.speed_m_s > 0 && std::isfinite(s.speed_m_s), "impact.speed_m_s", s.speed_m_s, "> 0");
   req(s.target_young_Pa > 0, "impact.target_young_Pa", s.target_young_Pa, "> 0");
@@ -244,7 +238,7 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
   }
   if (a.x.size() < 2 || (pair && b.x.size() < 2))
     throw InputError(spec.agglomerate.packing_file.value_or("impact spec"),
-                     "agglomerate.diameter_mm", num(a.diameter_m * 1e3),
+                     "agglomerate.diameter_mm", format_number(a.diameter_m * 1e3),
                      "an agglomerate of at least 2 spheres");
   double rmax = 0;
   for (double r : a.r) rmax = std::max(rmax, r);
@@ -453,13 +447,13 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
       o << "{\n"
         << "  \"pulvis_version\": " << json_string(version) << ",\n"
         << "  \"target\": \"" << (pair ? "agglomerate" : "plane") << "\",\n"
-        << "  \"speed_m_s\": " << num(v) << ",\n"
-        << "  \"W_m_J_per_kg\": " << num(r.W_m_J_per_kg) << ",\n"
+        << "  \"speed_m_s\": " << format_number(v) << ",\n"
+        << "  \"W_m_J_per_kg\": " << format_number(r.W_m_J_per_kg) << ",\n"
         << "  \"spheres\": " << r.spheres << ",\n"
         << "  \"spheres_total\": " << n << ",\n"
-        << "  \"diameter_um\": " << num(r.diameter_m * 1e6) << ",\n"
-        << "  \"parent_mass_kg\": " << num(r.parent_mass_kg) << ",\n"
-        << "  \"x_res_um\": " << num(r.x_res_m * 1e6) << ",\n"
+        << "  \"diameter_um\": " << format_number(r.diameter_m * 1e6) << ",\n"
+        << "  \"parent_mass_kg\": " << format_number(r.parent_mass_kg) << ",\n"
+        << "  \"x_res_um\": " << format_number(r.x_res_m * 1e6) << ",\n"
         << "  \"x_res_note\": \"fragment sizes below a few x_res_um are extrapolated (one sphere "
            "is the finest size resolved, MODEL.md 1.9)\",\n"
         << "  \"t10_resolved\": " << (r.diameter_m / 10 >= 3 * r.x_res_m ? "true" : "false")
@@ -470,20 +464,20 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
         << "  \"bonds_broken_shear\": " << r.bonds_broken_shear << ",\n"
         << "  \"bonds_broken_moment\": " << nm << ",\n"
         << "  \"fragments\": " << r.fragments.size() << ",\n"
-        << "  \"largest_fragment_fraction\": " << num(r.largest_fragment_fraction) << ",\n"
-        << "  \"t10\": " << num(r.t10) << ",\n"
+        << "  \"largest_fragment_fraction\": " << format_number(r.largest_fragment_fraction) << ",\n"
+        << "  \"t10\": " << format_number(r.t10) << ",\n"
         << "  \"broken\": " << (r.broken ? "true" : "false") << ",\n"
-        << "  \"broken_if_largest_below\": " << num(spec.broken_if_largest_below) << ",\n"
-        << "  \"end_time_s\": " << num(end_t) << ",\n"
+        << "  \"broken_if_largest_below\": " << format_number(spec.broken_if_largest_below) << ",\n"
+        << "  \"end_time_s\": " << format_number(end_t) << ",\n"
         << "  \"stopped_by_time_limit\": " << (steps >= total_steps ? "true" : "false") << ",\n"
         << "  \"steps\": " << r.steps << ",\n"
-        << "  \"dt_s\": " << num(r.dt_s) << ",\n"
+        << "  \"dt_s\": " << format_number(r.dt_s) << ",\n"
         << "  \"threads\": " << spec.threads << ",\n"
         << "  \"packing_seed\": " << spec.agglomerate.seed << ",\n"
         << "  \"orientation_seed\": " << spec.orientation_seed << ",\n"
-        << "  \"energy_balance_error\": " << num(r.energy_balance_error) << ",\n"
-        << "  \"wall_s\": " << num(r.wall_s) << ",\n"
-        << "  \"particle_steps_per_s\": " << num(r.particle_steps_per_s) << ",\n"
+        << "  \"energy_balance_error\": " << format_number(r.energy_balance_error) << ",\n"
+        << "  \"wall_s\": " << format_number(r.wall_s) << ",\n"
+        << "  \"particle_steps_per_s\": " << format_number(r.particle_steps_per_s) << ",\n"
         << "  \"config\": " << json_string(out->config_text) << "\n"
         << "}\n";
     });

@@ -25,21 +25,17 @@ int read_threads(const TomlTable& t, const std::string& key) {
   return static_cast<int>(n);
 }
 
-std::string fmt(double v) {
-  return pulvis::format_number(v);
-}
-
 void read_brazilian_run(const TomlTable& root, BrazilianSpec& s) {
   auto run = root.optional_table("run");
   if (!run) return;
   run->check_keys({"dt_safety", "threads", "damping"});
   s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
   if (!(s.dt_safety > 0 && s.dt_safety <= 1))
-    run->fail("dt_safety", fmt(s.dt_safety),
+    run->fail("dt_safety", format_number(s.dt_safety),
               "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
   s.threads = read_threads(*run, "threads");
   s.damping = run->get_double_or("damping", s.damping);
-  if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", fmt(s.damping), "in [0, 1)");
+  if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", format_number(s.damping), "in [0, 1)");
 }
 
 }  // namespace
@@ -54,7 +50,7 @@ Material read_material(const TomlTable& t) {
   m.density_kg_m3 = t.positive("density_kg_m3", t.get_double("density_kg_m3"));
   m.friction_deg = t.get_double("friction_deg");
   if (!(m.friction_deg >= 0 && m.friction_deg < 90))
-    t.fail("friction_deg", fmt(m.friction_deg), "an angle in [0, 90) degrees");
+    t.fail("friction_deg", format_number(m.friction_deg), "an angle in [0, 90) degrees");
   m.normal_cohesion_Pa = t.non_negative("normal_cohesion_Pa", t.get_double("normal_cohesion_Pa"));
   m.shear_cohesion_Pa = t.non_negative("shear_cohesion_Pa", t.get_double("shear_cohesion_Pa"));
   m.alpha_r = t.non_negative("alpha_r", t.get_double("alpha_r"));
@@ -63,10 +59,10 @@ Material read_material(const TomlTable& t) {
   // MODEL §1.4: γ_int >= 1 (bonds at least between touching spheres); < 2 keeps bonds between
   // neighbours only.
   if (!(m.interaction_ratio >= 1 && m.interaction_ratio < 2))
-    t.fail("interaction_ratio", fmt(m.interaction_ratio), "a number in [1, 2)");
+    t.fail("interaction_ratio", format_number(m.interaction_ratio), "a number in [1, 2)");
   m.restitution = t.get_double_or("restitution", 1.0);
   if (!(m.restitution > 0 && m.restitution <= 1))
-    t.fail("restitution", fmt(m.restitution), "a number in (0, 1]");
+    t.fail("restitution", format_number(m.restitution), "a number in (0, 1]");
   return m;
 }
 
@@ -135,15 +131,15 @@ ImpactSpec read_impact_scene(const TomlDoc& doc) {
         1e-6 * ag.positive("sphere_radius_um", ag.get_double_or("sphere_radius_um", 100.0));
     if (s.agglomerate.sphere_radius_m < kMinRadius_m ||
         s.agglomerate.sphere_radius_m > kMaxRadius_m)
-      ag.fail("sphere_radius_um", fmt(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
+      ag.fail("sphere_radius_um", format_number(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
     s.agglomerate.r_rel_fuzz = ag.get_double_or("r_rel_fuzz", 0.0);
     if (!(s.agglomerate.r_rel_fuzz >= 0 && s.agglomerate.r_rel_fuzz < 0.5))
-      ag.fail("r_rel_fuzz", fmt(s.agglomerate.r_rel_fuzz), "a number in [0, 0.5)");
+      ag.fail("r_rel_fuzz", format_number(s.agglomerate.r_rel_fuzz), "a number in [0, 0.5)");
     s.agglomerate.seed = read_seed(ag, "seed", 1);
     // At least ~3 spheres across, else there is no agglomerate to break.
     if (s.agglomerate.diameter_m < 6 * s.agglomerate.sphere_radius_m)
-      ag.fail("diameter_mm", fmt(s.agglomerate.diameter_m * 1e3),
-              ">= 3 sphere diameters (" + fmt(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
+      ag.fail("diameter_mm", format_number(s.agglomerate.diameter_m * 1e3),
+              ">= 3 sphere diameters (" + format_number(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
   }
   if (ag.has("packing_cache_dir"))
     s.agglomerate.packing_cache_dir = ag.resolve_path(ag.get_string("packing_cache_dir"));
@@ -155,12 +151,12 @@ ImpactSpec read_impact_scene(const TomlDoc& doc) {
                  ? ImpactSpec::Target::agglomerate
                  : ImpactSpec::Target::plane;
   s.speed_m_s = im.positive("speed_m_s", im.get_double("speed_m_s"));
-  if (s.speed_m_s > 1000) im.fail("speed_m_s", fmt(s.speed_m_s), "a speed <= 1000 m/s");
+  if (s.speed_m_s > 1000) im.fail("speed_m_s", format_number(s.speed_m_s), "a speed <= 1000 m/s");
   s.target_young_Pa =
       im.positive("target_young_Pa", im.get_double_or("target_young_Pa", s.target_young_Pa));
   s.broken_if_largest_below = im.get_double_or("broken_if_largest_below", 0.9);
   if (!(s.broken_if_largest_below > 0 && s.broken_if_largest_below <= 1))
-    im.fail("broken_if_largest_below", fmt(s.broken_if_largest_below), "a fraction in (0, 1]");
+    im.fail("broken_if_largest_below", format_number(s.broken_if_largest_below), "a fraction in (0, 1]");
   s.quiet_time_s = im.positive("quiet_time_s", im.get_double_or("quiet_time_s", s.quiet_time_s));
   s.orientation_seed = read_seed(im, "orientation_seed", 1);
 
@@ -170,16 +166,16 @@ ImpactSpec read_impact_scene(const TomlDoc& doc) {
     // MODEL §1.6: Δt = f_s·Δt_P; above 1 the step exceeds the P-wave step and the leapfrog
     // of a dense bonded packing is unstable.
     if (!(s.dt_safety > 0 && s.dt_safety <= 1))
-      run->fail("dt_safety", fmt(s.dt_safety),
+      run->fail("dt_safety", format_number(s.dt_safety),
                 "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
     s.end_time_s = run->positive("end_time_s", run->get_double_or("end_time_s", s.end_time_s));
     s.threads = read_threads(*run, "threads");
     s.damping = run->get_double_or("damping", 0.0);
-    if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", fmt(s.damping), "in [0, 1)");
+    if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", format_number(s.damping), "in [0, 1)");
   }
   if (s.quiet_time_s >= s.end_time_s)
-    im.fail("quiet_time_s", fmt(s.quiet_time_s),
-            "shorter than run.end_time_s = " + fmt(s.end_time_s));
+    im.fail("quiet_time_s", format_number(s.quiet_time_s),
+            "shorter than run.end_time_s = " + format_number(s.end_time_s));
   return s;
 }
 
@@ -242,7 +238,7 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
       1e-6 *
       b.positive("sphere_radius_um", b.get_double_or("sphere_radius_um", s.sphere_radius_m * 1e6));
   if (s.sphere_radius_m < kMinRadius_m || s.sphere_radius_m > kMaxRadius_m)
-    b.fail("sphere_radius_um", fmt(s.sphere_radius_m * 1e6), "in [1, 1e5] um");
+    b.fail("sphere_radius_um", format_number(s.sphere_radius_m * 1e6), "in [1, 1e5] um");
   const double two_r = 2 * s.sphere_radius_m;
   if (b.has("diameter_mm") && b.has("spheres_across"))
     b.fail("spheres_across", "(given)", "either diameter_mm or spheres_across, not both");
@@ -260,19 +256,19 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
   const std::string dkey = b.has("diameter_mm") ? "diameter_mm" : "spheres_across";
   const std::string tkey = b.has("thickness_mm") ? "thickness_mm" : "thickness_spheres";
   if (across < 6)
-    b.fail(dkey, fmt(across) + " sphere diameters", "a disc at least 6 spheres across");
+    b.fail(dkey, format_number(across) + " sphere diameters", "a disc at least 6 spheres across");
   if (thick < 2)
-    b.fail(tkey, fmt(thick) + " sphere diameters",
-           "a disc at least two spheres thick (" + fmt(2e3 * two_r) + " mm)");
+    b.fail(tkey, format_number(thick) + " sphere diameters",
+           "a disc at least two spheres thick (" + format_number(2e3 * two_r) + " mm)");
   if (thick > across)
-    b.fail(tkey, fmt(thick) + " sphere diameters", "a disc thinner than its diameter");
+    b.fail(tkey, format_number(thick) + " sphere diameters", "a disc thinner than its diameter");
   c.spheres_across = across;
   c.thickness_spheres = thick;
   s.diameter_m = across * two_r;
   s.thickness_m = thick * two_r;
   s.r_rel_fuzz = b.get_double_or("r_rel_fuzz", s.r_rel_fuzz);
   if (!(s.r_rel_fuzz >= 0 && s.r_rel_fuzz < 0.5))
-    b.fail("r_rel_fuzz", fmt(s.r_rel_fuzz), "a number in [0, 0.5)");
+    b.fail("r_rel_fuzz", format_number(s.r_rel_fuzz), "a number in [0, 0.5)");
   s.platen_speed_m_s =
       b.positive("platen_speed_m_s", b.get_double_or("platen_speed_m_s", s.platen_speed_m_s));
   s.platen_young_Pa =
@@ -285,13 +281,13 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
     c.shear_to_normal_cohesion = b.non_negative("shear_to_normal_cohesion", *r);
   c.tolerance_rel = b.get_double_or("tolerance_rel", c.tolerance_rel);
   if (!(c.tolerance_rel > 0 && c.tolerance_rel < 0.5))
-    b.fail("tolerance_rel", fmt(c.tolerance_rel), "a relative tolerance in (0, 0.5)");
+    b.fail("tolerance_rel", format_number(c.tolerance_rel), "a relative tolerance in (0, 0.5)");
   if (b.has("bracket_Pa")) {
     auto v = b.get_double_array("bracket_Pa");
     if (v.size() != 2 || !(v[0] > 0) || !(v[1] > v[0])) {
       std::ostringstream shown;
       shown << '[';
-      for (std::size_t i = 0; i < v.size(); ++i) shown << (i ? ", " : "") << fmt(v[i]);
+      for (std::size_t i = 0; i < v.size(); ++i) shown << (i ? ", " : "") << format_number(v[i]);
       shown << ']';
       b.fail("bracket_Pa", shown.str(), "[lo, hi] with 0 < lo < hi");
     }
@@ -299,15 +295,15 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
   }
   c.quasi_static_tolerance = b.get_double_or("quasi_static_tolerance", c.quasi_static_tolerance);
   if (!(c.quasi_static_tolerance > 0 && c.quasi_static_tolerance < 1))
-    b.fail("quasi_static_tolerance", fmt(c.quasi_static_tolerance), "a fraction in (0, 1)");
+    b.fail("quasi_static_tolerance", format_number(c.quasi_static_tolerance), "a fraction in (0, 1)");
   c.quasi_static_check = b.optional_bool("quasi_static_check").value_or(c.quasi_static_check);
   c.seed = read_seed(b, "seed", c.seed);
   s.stop_force_fraction = b.get_double_or("stop_force_fraction", s.stop_force_fraction);
   if (!(s.stop_force_fraction > 0 && s.stop_force_fraction < 1))
-    b.fail("stop_force_fraction", fmt(s.stop_force_fraction), "a fraction in (0, 1)");
+    b.fail("stop_force_fraction", format_number(s.stop_force_fraction), "a fraction in (0, 1)");
   s.max_closure_rel = b.get_double_or("max_closure_rel", s.max_closure_rel);
   if (!(s.max_closure_rel > 0 && s.max_closure_rel <= 0.5))
-    b.fail("max_closure_rel", fmt(s.max_closure_rel), "a fraction of D in (0, 0.5]");
+    b.fail("max_closure_rel", format_number(s.max_closure_rel), "a fraction of D in (0, 0.5]");
   if (auto n = b.optional_int("max_iterations")) {
     if (*n < 1 || *n > 200) b.fail("max_iterations", std::to_string(*n), "an integer in [1, 200]");
     c.max_iterations = static_cast<int>(*n);
