@@ -1,0 +1,133 @@
+// Cost of each switchable DEM feature (issues 3 and 6): the same scene with every feature on,
+// then with one feature off at a time. The engine compiles its inner loops once per feature
+// combination (dem/scene.hpp), so a switched-off feature must be measurably cheaper.
+//
+// Scene: a periodic FCC lattice of 4·n³ spheres (R = 50 µm, nearest-neighbour distance 0.99
+// diameters: every neighbour overlaps). Two of the four simple-cubic sublattices are added
+// before create_bonds(), so each of their spheres has 4 bonds; the other two sublattices are
+// added afterwards and meet everything through frictional contacts (per sphere on average
+// 2 bonds, 10 contacts). Random velocities (σ = 0.01 m/s, and σ/R angular) exercise the shear
+// springs and moments; bonds are unbreakable so every variant does the same interactions.
+// Features: moments (bond bending/twist), friction (φ = 30° vs 0), Cundall damping (λ = 0.1 vs
+// 0), viscous damping (restitution 0.5 vs 1), cell deformation (simple shear L_xy vs L = 0).
+//
+// Prints one line per feature:
+//   feature=<name> on_particle_steps_per_cpu_s=<x> off_particle_steps_per_cpu_s=<y> off_over_on=<y/x>
+// CPU time (std::clock) of the timed steps, best of --repeat runs (robust on a shared machine).
+// Never asserts.
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "dem/simulation.hpp"
+
+using namespace pulvis::dem;
+
+namespace {
+
+constexpr double kR = 50e-6;
+constexpr double kRho = 1300;
+
+struct Variant {
+  bool moments = true, friction = true, cundall = true, viscous = true, deform = true;
+};
+
+/// Particle-steps per CPU second of `steps` steps of the scene with these features.
+double run(const Variant& f, int n, std::size_t steps, int threads) {
+  Material m;
+  m.young_Pa = 1e9;
+  m.stiffness_ratio = 0.3;
+  m.density_kg_m3 = kRho;
+  m.friction_deg = f.friction ? 30 : 0;
+  m.normal_cohesion_Pa = m.shear_cohesion_Pa = 1e15;  // unbreakable
+  m.alpha_r = m.alpha_tw = 2;
+  m.interaction_ratio = 1.05;
+  m.restitution = f.viscous ? 0.5 : 1.0;
+  BondOptions opt;
+  opt.moments = f.moments;
+
+  const double d = 0.99 * 2 * kR;
+  const double a = d * std::sqrt(2.0);
+  const double L = n * a;
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  auto sublattice = [&](int b, std::vector<Vec3>& out) {
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) out.push_back(a * (Vec3(i, j, k) + basis[b] + Vec3::Constant(0.25)));
+  };
+  std::vector<Vec3> bonded, loose;
+  sublattice(0, bonded);
+  sublattice(1, bonded);
+  sublattice(2, loose);
+  sublattice(3, loose);
+  Particles p;
+  for (const auto& x : bonded) p.add_sphere(x, kR, kRho);
+  Simulation sim(std::move(p), m, opt, PeriodicCell::box(L, L, L));
+  sim.create_bonds();
+  Particles& q = sim.particles();
+  for (const auto& x : loose) q.add_sphere(x, kR, kRho);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0, 1);
+  for (std::size_t s = 0; s < q.size(); ++s) {
+    q.v[s] = 0.01 * Vec3(g(rng), g(rng), g(rng));
+    q.omega[s] = (0.01 / kR) * Vec3(g(rng), g(rng), g(rng));
+  }
+  sim.set_damping(f.cundall ? 0.1 : 0.0);
+  if (f.deform) {
+    Mat3 Lg = Mat3::Zero();
+    Lg(0, 1) = 1e-3 / (double(steps) * sim.time_step());  // shear strain 1e-3 over the run
+    sim.set_velocity_gradient(Lg);
+  }
+  sim.set_threads(threads);
+  sim.step();  // neighbour list and first forces outside the timing
+  const std::clock_t c0 = std::clock();
+  sim.run(steps);
+  const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  return double(sim.particles().size()) * double(steps) / cpu;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"pulvis DEM feature cost benchmark: each feature on and off"};
+  int n = 12, threads = 1, repeat = 3;
+  std::size_t steps = 200;
+  app.add_option("--cells", n, "FCC cells per edge (4·n³ spheres)")->check(CLI::Range(4, 40));
+  app.add_option("--steps", steps, "timed steps per run");
+  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--repeat", repeat, "runs per variant (best CPU rate kept)")
+      ->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+
+  struct Feature {
+    const char* name;
+    bool Variant::*flag;
+  };
+  const Feature features[] = {{"moments", &Variant::moments},
+                              {"friction", &Variant::friction},
+                              {"cundall_damping", &Variant::cundall},
+                              {"viscous_damping", &Variant::viscous},
+                              {"cell_deformation", &Variant::deform}};
+  std::printf("scene=bonded_fcc spheres=%d steps=%zu threads=%d repeat=%d\n", 4 * n * n * n,
+              steps, threads, repeat);
+  // Variants interleaved over the repeats so that a change of machine load hits all alike.
+  const int nv = 1 + int(std::size(features));
+  std::vector<double> best(std::size_t(nv), 0.0);
+  for (int r = 0; r < repeat; ++r)
+    for (int v = 0; v < nv; ++v) {
+      Variant var;
+      if (v > 0) var.*(features[v - 1].flag) = false;
+      best[std::size_t(v)] = std::max(best[std::size_t(v)], run(var, n, steps, threads));
+    }
+  std::printf("all_on particle_steps_per_cpu_s=%.4g\n", best[0]);
+  for (int v = 1; v < nv; ++v)
+    std::printf(
+        "feature=%s on_particle_steps_per_cpu_s=%.4g off_particle_steps_per_cpu_s=%.4g "
+        "off_over_on=%.3f\n",
+        features[v - 1].name, best[0], best[std::size_t(v)], best[std::size_t(v)] / best[0]);
+  return 0;
+}
