@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <tuple>
+#include <type_traits>
 
 #include "dem/bond_law.hpp"
 #include "dem/contact_law.hpp"
@@ -116,7 +117,8 @@ std::size_t Simulation::create_bonds() {
   if (cell_) wrap_positions();
   // d <= γ·(R_i + R_j): a relative tolerance of 1e-12 keeps exactly touching lattice pairs.
   const double gamma = mat_.interaction_ratio * (1.0 + 1e-12);
-  const auto pairs = find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0);
+  const auto pairs =
+      find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0, threads_);
   const double E = mat_.young_Pa;
   bonds_.reserve(pairs.size());
   for (const auto& pr : pairs) {
@@ -265,7 +267,7 @@ void Simulation::rebuild_neighbors() {
         std::accumulate(p_.radius.begin(), p_.radius.end(), 0.0) / double(p_.size());
     nlist_.set_skin(0.2 * mean_r);
   }
-  nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr);
+  nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, threads_);
 
   // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
   // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
@@ -294,33 +296,62 @@ void Simulation::rebuild_neighbors() {
     bonds_[kept++] = b;
   }
   bonds_.resize(kept);
-  std::sort(hist.begin(), hist.end(), [](const Hist& a, const Hist& b) { return a.key < b.key; });
-  std::sort(bonded.begin(), bonded.end());
+  // Both come out of the previous list in key order unless wrapping changed an image offset.
+  const auto hist_less = [](const Hist& a, const Hist& b) { return a.key < b.key; };
+  if (!std::is_sorted(hist.begin(), hist.end(), hist_less))
+    std::sort(hist.begin(), hist.end(), hist_less);
+  if (!std::is_sorted(bonded.begin(), bonded.end())) std::sort(bonded.begin(), bonded.end());
 
+  // New contacts: every listed pair that is not a bond, with its carried-over history. Each
+  // thread merges a contiguous block of the (sorted) pair list; blocks are joined in order, so
+  // the contact list does not depend on the thread count.
   const auto& pairs = nlist_.pairs();
-  contacts_.clear();
-  contacts_.reserve(pairs.size());
   const double E = mat_.young_Pa;
-  std::size_t ih = 0, ib = 0;
-  for (const auto& pr : pairs) {
-    const Key key = key_of(pr.i, pr.j, pr.k);
-    while (ib < bonded.size() && bonded[ib] < key) ++ib;
-    if (ib < bonded.size() && bonded[ib] == key) continue;
-    Contact c;
-    c.i = pr.i;
-    c.j = pr.j;
-    c.k = pr.k;
-    const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
-    c.kn = normal_stiffness(E, Ri, E, Rj);
-    const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
-    c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
-    while (ih < hist.size() && hist[ih].key < key) ++ih;
-    if (ih < hist.size() && hist[ih].key == key) {
-      c.fs = hist[ih].fs;
-      c.fn = hist[ih].fn;
-      c.fv = hist[ih].fv;
+  auto make_contacts = [&](std::size_t lo, std::size_t hi, std::vector<Contact>& dst) {
+    if (lo >= hi) return;
+    const Key first = key_of(pairs[lo].i, pairs[lo].j, pairs[lo].k);
+    std::size_t ib = std::size_t(std::lower_bound(bonded.begin(), bonded.end(), first) - bonded.begin());
+    std::size_t ih = std::size_t(
+        std::lower_bound(hist.begin(), hist.end(), Hist{first, Vec3::Zero(), 0, 0}, hist_less) -
+        hist.begin());
+    dst.reserve(dst.size() + (hi - lo));
+    for (std::size_t q = lo; q < hi; ++q) {
+      const NeighborPair& pr = pairs[q];
+      const Key key = key_of(pr.i, pr.j, pr.k);
+      while (ib < bonded.size() && bonded[ib] < key) ++ib;
+      if (ib < bonded.size() && bonded[ib] == key) continue;
+      Contact c;
+      c.i = pr.i;
+      c.j = pr.j;
+      c.k = pr.k;
+      const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
+      c.kn = normal_stiffness(E, Ri, E, Rj);
+      const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
+      c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
+      while (ih < hist.size() && hist[ih].key < key) ++ih;
+      if (ih < hist.size() && hist[ih].key == key) {
+        c.fs = hist[ih].fs;
+        c.fn = hist[ih].fn;
+        c.fv = hist[ih].fv;
+      }
+      dst.push_back(c);
     }
-    contacts_.push_back(c);
+  };
+  contacts_.clear();
+  const int nt = std::clamp(int(pairs.size() / 4096), 1, threads_);
+  if (nt == 1) {
+    make_contacts(0, pairs.size(), contacts_);
+  } else {
+    std::vector<std::vector<Contact>> part(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt)
+    {
+      const std::size_t t = std::size_t(omp_get_thread_num()), m = pairs.size();
+      make_contacts(m * t / std::size_t(nt), m * (t + 1) / std::size_t(nt), part[t]);
+    }
+    std::size_t total = 0;
+    for (const auto& pt : part) total += pt.size();
+    contacts_.reserve(total);
+    for (const auto& pt : part) contacts_.insert(contacts_.end(), pt.begin(), pt.end());
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;
@@ -368,78 +399,79 @@ void Simulation::compute_forces() {
     sc.events.clear();
 #pragma omp barrier
 
+    // One sweep over bonds, one over contacts, both through `sweep`: the pair vector with its
+    // image shift and mean-flow jump, the record's own handling of an ended interaction
+    // (`apart`, true: skip) and kernel (`act`: force on j and pure moment on j), and the
+    // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
+    // lies along n (no arm torque) and it has no moment.
+    auto sweep = [&](auto* recs, std::ptrdiff_t count, auto with_torque, auto&& apart,
+                     auto&& act) {
+      constexpr bool WithTorque = decltype(with_torque)::value;
 #pragma omp for schedule(static) nowait
-    for (std::ptrdiff_t q = 0; q < nbonds; ++q) {
-      Bond& b = bonds[q];
-      const int i = b.i, j = b.j;
-      Vec3 r = x[j] - x[i];
-      Vec3 vj = v[j];
-      Vec3 s = Vec3::Zero();
-      if (periodic && !b.k.isZero()) {
-        s = H * b.k.cast<double>();
-        r += s;
-        if constexpr (Deform) vj += L * s;
-      }
-      const double d2 = r.squaredNorm();
-      if (!b.intact && d2 >= (R[i] + R[j]) * (R[i] + R[j])) {
-        b.fn = 0;
-        b.fs.setZero();
-        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vj - v[i], dt);
-        continue;
-      }
-      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
-      Vec3 force, moment = Vec3::Zero();
-      if (b.intact) {
-        const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
-        force = st.force_on_j;
-        if constexpr (Moments) moment = st.moment_on_j;
-        if (st.broke != BreakMode::none) {
-          released += st.released_J;
-          sc.events.push_back({now, i, j, st.broke});
+      for (std::ptrdiff_t q = 0; q < count; ++q) {
+        auto& c = recs[q];
+        const int i = c.i, j = c.j;
+        Vec3 r = x[j] - x[i];
+        Vec3 vj = v[j];
+        Vec3 s = Vec3::Zero();
+        if (periodic && !c.k.isZero()) {
+          s = H * c.k.template cast<double>();
+          r += s;
+          if constexpr (Deform) vj += L * s;
         }
-      } else {
-        force = broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke);
+        const double d2 = r.squaredNorm();
+        if (apart(c, d2, r, vj - v[i])) continue;
+        const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
+        const auto [force, moment] = act(c, g);
+        F[i] -= force;
+        F[j] += force;
+        if constexpr (WithTorque) {
+          const Vec3 nxf = g.n.cross(force);
+          T[i] -= g.arm_i_m * nxf + moment;
+          T[j] += moment - g.arm_j_m * nxf;
+        }
+        if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
       }
-      F[i] -= force;
-      F[j] += force;
-      const Vec3 nxf = g.n.cross(force);
-      T[i] -= g.arm_i_m * nxf + moment;
-      T[j] += moment - g.arm_j_m * nxf;
-      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
-    }
+    };
+    struct Load {
+      Vec3 force, moment;
+    };
 
-#pragma omp for schedule(static) nowait
-    for (std::ptrdiff_t q = 0; q < ncontacts; ++q) {
-      Contact& c = contacts[q];
-      const int i = c.i, j = c.j;
-      Vec3 r = x[j] - x[i];
-      Vec3 vj = v[j];
-      Vec3 s = Vec3::Zero();
-      if (periodic && !c.k.isZero()) {
-        s = H * c.k.cast<double>();
-        r += s;
-        if constexpr (Deform) vj += L * s;
-      }
-      const double d2 = r.squaredNorm();
-      const double rs = R[i] + R[j];
-      if (d2 >= rs * rs) {
-        c.fn = 0;
-        if constexpr (Friction) c.fs.setZero();
-        // The contact ended: the second half of its last dashpot work (vn has no rotational part).
-        if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vj - v[i], dt);
-        continue;
-      }
-      const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
-      const Vec3 force = contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke);
-      F[i] -= force;
-      F[j] += force;
-      if constexpr (Friction) {
-        const Vec3 nxf = g.n.cross(force);
-        T[i] -= g.arm_i_m * nxf;
-        T[j] -= g.arm_j_m * nxf;
-      }
-      if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
-    }
+    sweep(
+        bonds, nbonds, std::true_type{},
+        [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
+          if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
+          b.fn = 0;
+          b.fs.setZero();
+          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vrel, dt);
+          return true;
+        },
+        [&](Bond& b, const PairGeometry& g) {
+          if (!b.intact) return Load{broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke),
+                                     Vec3::Zero()};
+          const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
+          if (st.broke != BreakMode::none) {
+            released += st.released_J;
+            sc.events.push_back({now, b.i, b.j, st.broke});
+          }
+          return Load{st.force_on_j, Moments ? st.moment_on_j : Vec3::Zero()};
+        });
+
+    sweep(
+        contacts, ncontacts, std::bool_constant<Friction>{},
+        [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
+          const double rs = R[c.i] + R[c.j];
+          if (d2 < rs * rs) return false;
+          c.fn = 0;
+          if constexpr (Friction) c.fs.setZero();
+          // The contact ended: the second half of its last dashpot work (vn has no rotational
+          // part).
+          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vrel, dt);
+          return true;
+        },
+        [&](Contact& c, const PairGeometry& g) {
+          return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
+        });
     sc.friction_J = ke.friction_J;
     sc.viscous_J = ke.viscous_J;
     sc.released_J = released;
@@ -665,7 +697,7 @@ void Simulation::step() {
       scratch_.size() != std::size_t(threads_))
     prepare_first_step();
   const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
-  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell)) rebuild_neighbors();
+  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell, threads_)) rebuild_neighbors();
 
   const SceneFeatures ft = features();
   const bool viscous = beta_ > 0;
