@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "coupling/fidelity.hpp"
 #include "dem/scene_config.hpp"
 
 namespace pulvis::coupling {
@@ -49,7 +50,8 @@ double impact_speed_m_s(double W, Target target) {
   return target == Target::plane ? std::sqrt(2.0 * W) : std::sqrt(8.0 * W);
 }
 
-CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& material_override) {
+CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& material_override,
+                                    const std::string& fidelity) {
   CampaignConfig c;
   c.file = doc.file;
   c.text = doc.text;
@@ -78,15 +80,53 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
   const TomlTable cp = root.table("campaign");
   cp.check_keys({"sizes_mm", "energies_J_per_kg", "speeds_m_s", "repeats", "target", "packings",
                  "seed", "sphere_radius_um", "r_rel_fuzz", "target_young_Pa",
-                 "broken_if_largest_below", "quiet_time_s"});
+                 "broken_if_largest_below", "quiet_time_s", "fidelity", "spheres_across",
+                 "energy_range_J_per_kg", "energies_per_size"});
+  // The fidelity preset fills the knobs the config leaves out (coupling/fidelity.hpp).
+  std::optional<CampaignFidelity> preset;
+  if (!fidelity.empty()) {
+    preset = campaign_fidelity(fidelity, "(command line)", "--fidelity");
+  } else if (auto name = cp.optional_string("fidelity")) {
+    preset = campaign_fidelity(*name, c.file, cp.key_path("fidelity"));
+  }
+  std::vector<std::string> from_preset, from_config;
+  auto note = [&](bool by_preset, const std::string& what) {
+    (by_preset ? from_preset : from_config).push_back(what);
+  };
   s.target = cp.get_choice("target", {"plane", "agglomerate"}) == "agglomerate"
                  ? Target::agglomerate
                  : Target::plane;
   for (double mm : cp.get_double_array("sizes_mm")) c.grid.sizes_m.push_back(1e-3 * mm);
-  if (cp.has("energies_J_per_kg") == cp.has("speeds_m_s"))
+  const int energy_keys = int(cp.has("energies_J_per_kg")) + int(cp.has("speeds_m_s")) +
+                          int(cp.has("energy_range_J_per_kg"));
+  if (energy_keys != 1)
     cp.fail(cp.has("speeds_m_s") ? "speeds_m_s" : "energies_J_per_kg", "",
-            "exactly one of energies_J_per_kg and speeds_m_s");
-  if (cp.has("speeds_m_s")) {
+            "exactly one of energies_J_per_kg, speeds_m_s and energy_range_J_per_kg");
+  if (cp.has("energies_per_size") && !cp.has("energy_range_J_per_kg"))
+    cp.fail("energies_per_size", std::to_string(cp.get_int("energies_per_size")),
+            "only together with energy_range_J_per_kg = [lo, hi]");
+  if (cp.has("energy_range_J_per_kg")) {
+    // n energies geometric in [lo, hi]: n from energies_per_size, else the preset.
+    const std::vector<double> range = cp.get_double_array("energy_range_J_per_kg");
+    if (range.size() != 2 || !(range[0] > 0) || !(range[1] > range[0]))
+      cp.fail("energy_range_J_per_kg",
+              range.size() == 2 ? fmt(range[0]) + ", " + fmt(range[1]) : "",
+              "[lo, hi] with 0 < lo < hi in J/kg");
+    if (!cp.has("energies_per_size") && !preset)
+      cp.fail("energies_per_size", "", "an integer >= 1 (or a fidelity preset)");
+    const int n = cp.has("energies_per_size")
+                      ? static_cast<int>(read_int_at_least(cp, "energies_per_size", 1, 1, 1000))
+                      : preset->energies_per_size;
+    note(!cp.has("energies_per_size"), "energies_per_size = " + std::to_string(n));
+    for (double W : geometric_values(range[0], range[1], n)) {
+      const double v = impact_speed_m_s(W, s.target);
+      if (v > kMaxSpeed_m_s)
+        cp.fail("energy_range_J_per_kg", fmt(W),
+                "energies whose impact speed is <= 1000 m/s (this one needs " + fmt(v) + " m/s)");
+      c.grid.W_m_J_per_kg.push_back(W);
+      c.speeds_m_s.push_back(v);
+    }
+  } else if (cp.has("speeds_m_s")) {
     c.speeds_given = true;
     c.speeds_m_s = cp.get_double_array("speeds_m_s");
     if (c.speeds_m_s.empty()) cp.fail("speeds_m_s", "[]", "a non-empty list of speeds");
@@ -107,15 +147,35 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
       c.speeds_m_s.push_back(v);
     }
   }
-  if (!cp.has("repeats")) cp.fail("repeats", "", "an integer >= 1 (impacts per size and energy)");
-  c.grid.repeats = static_cast<int>(read_int_at_least(cp, "repeats", 1, 1, 1000000));
+  if (!cp.has("repeats") && !preset)
+    cp.fail("repeats", "", "an integer >= 1 (impacts per size and energy)");
+  c.grid.repeats = cp.has("repeats")
+                       ? static_cast<int>(read_int_at_least(cp, "repeats", 1, 1, 1000000))
+                       : preset->repeats;
+  note(!cp.has("repeats"), "repeats = " + std::to_string(c.grid.repeats));
   c.grid.packings = static_cast<int>(read_int_at_least(cp, "packings", 1, 1, 10000));
   c.grid.seed = static_cast<std::uint64_t>(
       read_int_at_least(cp, "seed", 1, 0, std::numeric_limits<long long>::max()));
   validate(c.grid, c.file);
 
-  s.agglomerate.sphere_radius_m =
-      1e-6 * cp.positive("sphere_radius_um", cp.get_double_or("sphere_radius_um", 100.0));
+  if (cp.has("sphere_radius_um") && cp.has("spheres_across"))
+    cp.fail("spheres_across", fmt(cp.get_double("spheres_across")),
+            "either sphere_radius_um or spheres_across, not both");
+  if (cp.has("spheres_across") || (preset && !cp.has("sphere_radius_um"))) {
+    // Spheres across the smallest size: R = min(x) / (2 n).
+    const double n = cp.has("spheres_across")
+                         ? cp.positive("spheres_across", cp.get_double("spheres_across"))
+                         : preset->spheres_across;
+    double x_min = c.grid.sizes_m.front();
+    for (double x : c.grid.sizes_m) x_min = std::min(x_min, x);
+    s.agglomerate.sphere_radius_m = x_min / (2 * n);
+    note(!cp.has("spheres_across"), "spheres_across = " + fmt(n) + " (sphere_radius_um = " +
+                                        fmt(s.agglomerate.sphere_radius_m * 1e6) + ")");
+  } else {
+    s.agglomerate.sphere_radius_m =
+        1e-6 * cp.positive("sphere_radius_um", cp.get_double_or("sphere_radius_um", 100.0));
+    if (preset) note(false, "sphere_radius_um");
+  }
   if (s.agglomerate.sphere_radius_m < kMinRadius_m || s.agglomerate.sphere_radius_m > kMaxRadius_m)
     cp.fail("sphere_radius_um", fmt(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
   s.agglomerate.r_rel_fuzz = cp.get_double_or("r_rel_fuzz", 0.0);
@@ -133,7 +193,10 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
     cp.fail("broken_if_largest_below", fmt(s.broken_if_largest_below), "a fraction in (0, 1]");
   s.quiet_time_s = cp.positive("quiet_time_s", cp.get_double_or("quiet_time_s", s.quiet_time_s));
 
-  if (auto run = root.optional_table("run")) {
+  const auto run = root.optional_table("run");
+  const bool dt_given = run && run->has("dt_safety");
+  if (preset && !dt_given) s.dt_safety = preset->dt_safety;
+  if (run) {
     run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
     s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
     // MODEL §1.6: Δt = f_s·Δt_P; above 1 the leapfrog of a bonded packing is unstable.
@@ -144,10 +207,22 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
     s.damping = run->get_double_or("damping", 0.0);
     if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", fmt(s.damping), "in [0, 1)");
   }
+  note(!dt_given, "run.dt_safety = " + fmt(s.dt_safety));
   if (s.quiet_time_s >= s.end_time_s)
     cp.fail("quiet_time_s", fmt(s.quiet_time_s),
             "shorter than run.end_time_s = " + fmt(s.end_time_s));
   s.threads = 1;
+  if (preset) {
+    c.fidelity = preset->name;
+    auto join = [](const std::vector<std::string>& v) {
+      std::string out;
+      for (const auto& x : v) out += (out.empty() ? "" : ", ") + x;
+      return out.empty() ? std::string("none") : out;
+    };
+    c.fidelity_note = "fidelity preset " + preset->name +
+                      "; from the preset: " + join(from_preset) +
+                      "; from the config (wins over the preset): " + join(from_config);
+  }
 
   if (auto out = root.optional_table("output")) {
     out->check_keys({"snapshots", "snapshot_every"});

@@ -5,7 +5,10 @@
 //   [bond]      area, equilibrium, moments, moment_strength_Pa   (optional)
 //   [campaign]  sizes_mm = [...], energies_J_per_kg = [...] | speeds_m_s = [...], repeats,
 //               target = "plane"|"agglomerate", packings, seed, sphere_radius_um, r_rel_fuzz,
-//               target_young_Pa, broken_if_largest_below, quiet_time_s
+//               target_young_Pa, broken_if_largest_below, quiet_time_s;
+//               fidelity = "fast"|"balanced"|"accurate", spheres_across (instead of
+//               sphere_radius_um), energy_range_J_per_kg = [lo, hi] + energies_per_size
+//               (instead of energies_J_per_kg): coupling/fidelity.hpp
 //   [run]       dt_safety, end_time_s, threads (cases at once), damping
 //   [output]    snapshots (false), snapshot_every
 //   [grid]      top_size_um, ratio, classes (optional: the mill grid to tabulate B/b on; then
@@ -40,13 +43,20 @@ struct CampaignConfig {
   int snapshot_every = 0;
   /// [grid]: kernels.h5 then carries B/b on this grid (coupling/kernels_file.hpp).
   std::optional<pbm::SizeGrid> kernels_grid;
+  /// The fidelity preset used ("" = none) and which of its knobs it set (the others came from
+  /// the config): one line for the provenance, e.g. "fast: spheres_across = 12 (R = 50 um), ...".
+  std::string fidelity;
+  std::string fidelity_note;
 };
 
 /// Reads and validates DOC; every bad value is an InputError naming the file and dotted key.
 /// MATERIAL_FILE_OVERRIDE (command line --material): a material file used instead of the
 /// document's material_file or [material] (the document's own [bond] still applies).
+/// FIDELITY (command line --fidelity): a preset (coupling/fidelity.hpp) used instead of the
+/// document's [campaign] fidelity; explicit config keys still win over the preset's values.
 CampaignConfig read_campaign_config(const TomlDoc& doc,
-                                    const std::string& material_file_override = "");
+                                    const std::string& material_file_override = "",
+                                    const std::string& fidelity = "");
 
 /// Every value that changes a case's result, one "key = value" per line with 17 significant
 /// digits (threads, snapshots and comments are not in it): what the folder hash covers.

@@ -24,6 +24,7 @@ std::string provenance(const CampaignConfig& c, const CampaignRecord& rec) {
   std::ostringstream o;
   o << "pulvis " << pulvis::version << " campaign " << (c.name.empty() ? c.file : c.name) << '\n'
     << "config " << c.file << " (hash " << rec.hash << ")";
+  if (!c.fidelity_note.empty()) o << ", " << c.fidelity_note;
   if (!c.material_file.empty()) o << ", material " << c.material_file;
   o << '\n';
   return o.str();
@@ -88,7 +89,8 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
   } catch (const std::invalid_argument& e) {
     throw InputError(c.file, std::string("the campaign's outcomes cannot be fitted: ") + e.what());
   }
-  k.campaign_config = c.text;
+  // A preset's values are not in the config text: appended as a TOML comment (still valid TOML).
+  k.campaign_config = c.fidelity_note.empty() ? c.text : c.text + "\n# " + c.fidelity_note + "\n";
   k.material = dem::material_toml(c.impact.material, c.impact.bond,
                                   c.material_file.empty() ? "material: [material] of " + c.file
                                                           : "material: " + c.material_file);

@@ -108,6 +108,11 @@ void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& pres
     c.thickness_spheres = 4;
     c.specimens = 3;
     c.tolerance_rel = 0.03;
+  } else if (preset == "accurate") {
+    c.spheres_across = 24;
+    c.thickness_spheres = 5;
+    c.specimens = 4;
+    c.tolerance_rel = 0.02;
   } else if (preset == "fast") {
     c.spheres_across = 12;
     c.thickness_spheres = 3;

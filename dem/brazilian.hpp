@@ -94,13 +94,15 @@ struct BrazilianCalibrationSpec {
   int max_iterations = 30;
   double spheres_across = 20;      ///< D/(2R) (specimen.diameter_m is the value used)
   double thickness_spheres = 4;    ///< t/(2R)
-  std::string preset = "default";  ///< "default" or "fast" (see apply_brazilian_preset)
+  std::string preset = "default";  ///< "default", "fast" or "accurate" (apply_brazilian_preset)
   std::string config_text;         ///< provenance
   std::string config_file;
 };
 
 /// Resolution presets: "default" (20 spheres across, 4 thick, 3 specimens, 3 % tolerance) and
-/// "fast" (12 across, 3 thick, 2 specimens, 5 %; for demos). Sets the disc from the specimen's
+/// "fast" (12 across, 3 thick, 2 specimens, 5 %; for demos) and "accurate" (24 across, 5 thick,
+/// 4 specimens, 2 %). calibrate_breakage brazilian --fidelity fast|balanced|accurate picks
+/// fast|default|accurate. Sets the disc from the specimen's
 /// sphere radius. Unknown names throw std::invalid_argument.
 void apply_brazilian_preset(BrazilianCalibrationSpec& spec, const std::string& preset);
 

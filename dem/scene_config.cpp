@@ -229,11 +229,12 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
                     "max_iterations",
                     "packing_cache_dir",
                     "disc_file"});
-    if (bz->has("preset")) preset = bz->get_choice("preset", {"default", "fast"});
+    if (bz->has("preset")) preset = bz->get_choice("preset", {"default", "fast", "accurate"});
   }
   if (!preset_override.empty()) preset = preset_override;
-  if (preset != "default" && preset != "fast")
-    throw InputError(doc.file, "brazilian.preset", "\"" + preset + "\"", "\"default\" or \"fast\"");
+  if (preset != "default" && preset != "fast" && preset != "accurate")
+    throw InputError(doc.file, "brazilian.preset", "\"" + preset + "\"",
+                     "\"default\", \"fast\" or \"accurate\"");
   apply_brazilian_preset(c, preset);
   read_brazilian_run(root, s);
   if (!bz) return c;

@@ -8,6 +8,7 @@
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "pbm/breakage.hpp"
+#include "pbm/fidelity.hpp"
 #include "pbm/measured_psd.hpp"
 #include "pbm/selection.hpp"
 
@@ -25,9 +26,9 @@ std::string show(double v) {
   return format_number(v);
 }
 
-SizeGrid read_grid(const TomlTable& root) {
+SizeGrid read_grid(const TomlTable& root, int& refine) {
   auto g = root.table("grid");
-  g.check_keys({"top_size_um", "ratio", "classes"});
+  g.check_keys({"top_size_um", "ratio", "classes", "refine"});
   double top_um = g.positive("top_size_um", g.get_double("top_size_um"));
   double ratio = g.get_double("ratio");
   if (!(ratio > 1)) g.fail("ratio", show(ratio), "a number > 1 (x_{i+1} = x_i / ratio)");
@@ -35,6 +36,19 @@ SizeGrid read_grid(const TomlTable& root) {
   if (classes < 2 || classes > kMaxClasses)
     g.fail("classes", std::to_string(classes),
            "an integer in [2, " + std::to_string(kMaxClasses) + "] (the sink counts as a class)");
+  if (auto r = g.optional_int("refine")) {
+    if (*r < 1 || *r > 64) g.fail("refine", std::to_string(*r), "an integer in [1, 64]");
+    refine = static_cast<int>(*r);
+  }
+  if (refine > 1) {
+    // k geometric sub-classes per class: same top and sink sizes (pbm/fidelity.hpp).
+    ratio = std::pow(ratio, 1.0 / refine);
+    classes = (classes - 1) * refine + 1;
+    if (classes > kMaxClasses)
+      g.fail("refine", std::to_string(refine),
+             "a refinement giving at most " + std::to_string(kMaxClasses) + " classes (" +
+                 std::to_string(classes) + " here)");
+  }
   double smallest = top_um * kUm / std::pow(ratio, double(classes - 1));
   if (!(smallest >= kSmallestSize_m))
     g.fail("classes", std::to_string(classes),
@@ -57,9 +71,12 @@ void read_feed(const TomlTable& root, MillConfig& cfg) {
   const std::size_t n = cfg.grid.size();
   if (f.has("mono_class")) {
     long long k = f.get_int("mono_class");
-    if (k < 1 || k > static_cast<long long>(n))
+    const long long n_config = (static_cast<long long>(n) - 1) / cfg.refine + 1;
+    if (k < 1 || k > n_config)
       f.fail("mono_class", std::to_string(k),
-             "a 1-based class number in [1, " + std::to_string(n) + "] (grid.classes)");
+             "a 1-based class number in [1, " + std::to_string(n_config) + "] (grid.classes)");
+    // Class k of the config's grid; refined, its top sub-class.
+    k = (k - 1) * cfg.refine + 1;
     cfg.feed = feed_mono_class(cfg.grid, static_cast<std::size_t>(k - 1));
     cfg.feed_origin = "mono_class " + std::to_string(k) + " (" +
                       show(cfg.grid.upper_m_of(std::size_t(k - 1)) / kUm) + " um upper size)";
@@ -369,8 +386,12 @@ void read_mill(const TomlTable& root, MillConfig& cfg) {
   }
 }
 
-SolverOptions read_solver(const TomlTable& root) {
+SolverOptions read_solver(const TomlTable& root, const MillFidelity* preset) {
   SolverOptions o;
+  if (preset) {
+    o.rtol = preset->rtol;
+    o.atol = preset->atol;
+  }
   auto s = root.optional_table("solver");
   if (!s) return o;
   s->check_keys({"method", "rtol", "atol", "max_steps"});
@@ -400,7 +421,17 @@ MillConfig from_doc(const TomlDoc& doc, const MillConfigOptions& options) {
   MillConfig cfg;
   cfg.file = doc.file;
   cfg.text = doc.text;
-  cfg.grid = read_grid(root);
+  const MillFidelity* preset =
+      options.fidelity.empty() ? nullptr
+                               : &mill_fidelity(options.fidelity, "(command line)", "--fidelity");
+  if (preset) cfg.refine = preset->refine;
+  cfg.grid = read_grid(root, cfg.refine);
+  if (cfg.refine > 1)
+    for (const char* t : {"selection", "breakage"})
+      if (root.has(t) && root.table(t).optional_string("model") == std::string("table"))
+        throw InputError(root.file(), std::string(t) + ".model", "\"table\"",
+                         "a size law when grid.refine = " + std::to_string(cfg.refine) +
+                             " (a per-class table cannot be refined; set [grid] refine = 1)");
   read_feed(root, cfg);
   bool have_sel = root.has("selection"), have_brk = root.has("breakage");
   if (!options.external_kernels || have_sel || have_brk) {
@@ -412,7 +443,18 @@ MillConfig from_doc(const TomlDoc& doc, const MillConfigOptions& options) {
     cfg.kernels = std::move(k);
   }
   read_mill(root, cfg);
-  cfg.solver = read_solver(root);
+  cfg.solver = read_solver(root, preset);
+  if (preset) {
+    cfg.fidelity = preset->name;
+    const auto g = root.table("grid");
+    const auto s = root.optional_table("solver");
+    auto from = [&](bool given) { return given ? " (config)" : " (preset)"; };
+    cfg.fidelity_note = "fidelity preset " + preset->name +
+                        ": grid.refine = " + std::to_string(cfg.refine) + from(g.has("refine")) +
+                        ", solver.rtol = " + show(cfg.solver.rtol) + from(s && s->has("rtol")) +
+                        ", solver.atol = " + show(cfg.solver.atol) + from(s && s->has("atol")) +
+                        "; config keys win over the preset";
+  }
   return cfg;
 }
 

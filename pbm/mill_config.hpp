@@ -46,12 +46,20 @@ struct MillConfig {
   StartupState startup = StartupState::empty;
 
   SolverOptions solver;
+
+  /// [grid] refine (or the fidelity preset's): sub-classes per config class (pbm/fidelity.hpp).
+  int refine = 1;
+  std::string fidelity;       ///< preset name ("" = none)
+  std::string fidelity_note;  ///< which knobs the preset set and which the config (provenance)
 };
 
 struct MillConfigOptions {
   /// true when the kernels come from elsewhere (issue 5): [selection] and [breakage] become
   /// optional (still validated if present).
   bool external_kernels = false;
+  /// Fidelity preset (pbm/fidelity.hpp; mill_pbm --fidelity): fills [grid] refine and [solver]
+  /// rtol, atol where the config does not give them. "" = none.
+  std::string fidelity;
 };
 
 /// Reads and validates PATH. Throws pulvis::InputError (file, dotted key, value, expectation)

@@ -148,6 +148,10 @@ void write_run_json(const fs::path& path, const MillConfig& cfg, const MillResul
     o << "  \"config_path\": \"" << json_escape(cfg.file) << "\",\n";
     o << "  \"config_text\": \"" << json_escape(cfg.text) << "\",\n";
     o << "  \"mill_type\": \"" << mill_type_name(cfg.type) << "\",\n";
+    o << "  \"fidelity\": \"" << json_escape(cfg.fidelity_note) << "\",\n";
+    o << "  \"classes\": " << cfg.grid.size() << ",\n";
+    o << "  \"rtol\": " << num(cfg.solver.rtol) << ",\n";
+    o << "  \"atol\": " << num(cfg.solver.atol) << ",\n";
     o << "  \"compare_path\": ";
     if (measured_path)
       o << '"' << json_escape(*measured_path) << '"';

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "apps/calibrate_breakage/commands.hpp"
+#include "apps/calibrate_breakage/fidelity_option.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "dem/scene_config.hpp"
@@ -19,6 +20,7 @@ struct BrazilianArgs {
   std::string out;
   std::string packing_cache;
   bool fast = false;
+  std::string fidelity;
   bool no_snapshots = false;
   bool quiet = false;
   int threads = 0;
@@ -35,15 +37,23 @@ void register_brazilian(CLI::App& app, Action& run) {
   sub->add_option("--packing-cache", args->packing_cache,
                   "cache directory of generated source packings (default: "
                   "[brazilian] packing_cache_dir, else $PULVIS_PACKING_CACHE, else none)");
-  sub->add_flag("--fast", args->fast, "preset \"fast\" (small discs, 2 specimens; demos)");
+  sub->add_flag("--fast", args->fast, "the same as --fidelity fast (small discs, 2 specimens)");
+  add_fidelity_option(
+      sub, args->fidelity,
+      "disc spheres across and thick, specimens, tolerance: fast = preset "
+      "\"fast\", balanced = \"default\", accurate = \"accurate\" (dem/brazilian.hpp)");
   sub->add_option("--threads", args->threads, "threads per specimen (overrides [run] threads)");
   sub->add_flag("--no-snapshots", args->no_snapshots, "no crack-pattern snapshots");
   sub->add_flag("--quiet", args->quiet, "no progress lines");
   sub->callback([&run, args] {
     run = [args]() -> int {
+      const std::string preset = brazilian_preset_of_fidelity(args->fidelity);
+      if (args->fast && !preset.empty() && preset != "fast")
+        throw InputError("(command line)", "--fast", "with --fidelity " + args->fidelity,
+                         "one of --fast and --fidelity (--fast is --fidelity fast)");
       const TomlDoc doc = load_toml(args->coal);
       dem::BrazilianCalibrationSpec spec =
-          dem::read_brazilian_config(doc, args->fast ? "fast" : "");
+          dem::read_brazilian_config(doc, args->fast ? "fast" : preset);
       if (args->threads < 0)
         throw InputError("command line", "--threads", std::to_string(args->threads), ">= 1");
       if (args->threads > 0) spec.specimen.threads = args->threads;

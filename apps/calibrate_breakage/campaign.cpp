@@ -11,6 +11,7 @@
 #include <string>
 
 #include "apps/calibrate_breakage/commands.hpp"
+#include "apps/calibrate_breakage/fidelity_option.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/campaign_config.hpp"
@@ -32,6 +33,7 @@ struct CampaignArgs {
   std::string out;
   std::string material;
   std::string packing_cache;
+  std::string fidelity;
   int threads = 0;  // 0: [run] threads of the config
   long max_cases = -1;
   bool no_progress = false;
@@ -143,7 +145,7 @@ int run_campaign_command(const CampaignArgs& a) {
   Ranks ranks;
   const bool root = ranks.rank() == 0;
   // Every rank reads the config (all fail alike on bad input, before any collective call).
-  const CampaignConfig cfg = read_campaign_config(load_toml(a.config), a.material);
+  const CampaignConfig cfg = read_campaign_config(load_toml(a.config), a.material, a.fidelity);
   const fs::path dir = a.out.empty() ? default_out_dir(a.config) : a.out;
   const int threads = a.threads > 0 ? a.threads : cfg.threads;
   if (a.threads < 0)
@@ -163,6 +165,7 @@ int run_campaign_command(const CampaignArgs& a) {
               << threads << " thread(s)"
               << (ranks.size() > 1 ? " x " + std::to_string(ranks.size()) + " ranks" : "")
               << ", folder " << dir.string() << (resumed ? " (resuming)" : "") << '\n';
+    if (!cfg.fidelity_note.empty()) std::cerr << "campaign: " << cfg.fidelity_note << '\n';
   }
 
   CampaignRunReport rep;
@@ -226,6 +229,9 @@ void register_campaign(CLI::App& app, Action& run) {
                   "impacts run at once, one DEM thread each (default: [run] threads)");
   sub->add_option("--max-cases", args->max_cases,
                   "stop after this many new impacts per rank (staged runs, resume tests)");
+  add_fidelity_option(sub, args->fidelity,
+                      "spheres across the smallest size, run.dt_safety, repeats and energies per "
+                      "size (docs/kernels.md)");
   sub->add_flag("--no-progress", args->no_progress, "no progress line");
   sub->add_flag("--no-plots", args->no_plots, "do not call gnuplot");
   sub->callback([&run, args] { run = [args]() -> int { return run_campaign_command(*args); }; });

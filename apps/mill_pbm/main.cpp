@@ -35,6 +35,10 @@ int main(int argc, char** argv) {
     app.add_option("--stressing", stressing_path,
                    "TOML holding the [stressing] table (default: the mill config itself)")
         ->needs(kernels_opt);
+    std::string fidelity;
+    app.add_option("--fidelity", fidelity,
+                   "preset fast|balanced|accurate: grid refinement and solver tolerances the "
+                   "config does not set (pbm/fidelity.hpp; config keys win)");
     app.set_version_flag("--version", std::string(pulvis::version));
     try {
       app.parse(argc, argv);
@@ -48,6 +52,7 @@ int main(int argc, char** argv) {
 
     MillConfigOptions load_options;
     load_options.external_kernels = !kernels_path.empty();
+    load_options.fidelity = fidelity;
     MillConfig cfg = load_mill_config(config_path, load_options);
     std::optional<MeasuredPsd> measured;
     if (!compare_path.empty()) measured = read_measured_psd(compare_path);
@@ -76,6 +81,7 @@ int main(int argc, char** argv) {
     std::cout << "mill_pbm " << pulvis::version << ": " << cfg.file << " ("
               << mill_type_name(cfg.type) << ", " << cfg.grid.size() << " classes)\n";
     std::cout << "  feed: " << cfg.feed_origin << '\n';
+    if (!cfg.fidelity_note.empty()) std::cout << "  " << cfg.fidelity_note << '\n';
     if (cfg.feed_lumped_above_top > 0)
       std::cout << "  note: " << 100 * cfg.feed_lumped_above_top
                 << " % of the feed is coarser than grid.top_size_um and was put in class 1\n";

@@ -103,4 +103,12 @@ coal "$T/zero_target.toml" 0 ""; bad zero_target "measured.tensile_strength_Pa"
 coal "$T/thin.toml" 4e5 "" ; sed -i 's/^thickness_mm = 0.6/thickness_mm = 0.3/' "$T/thin.toml"; bad thin "brazilian.thickness_mm"
 coal "$T/no_sign_change.toml" 4e5 "bracket_Pa = [5e4, 1e5]
 quasi_static_check = false"; bad no_sign_change "brazilian.bracket_Pa"
+# --fidelity: an unknown preset is bad input (exit 2, one line naming the option, nothing written)
+coal "$T/fid.toml" 4e5 ""
+"$BIN" brazilian "$T/fid.toml" --fidelity quick --out "$T/out_fid" --quiet > /dev/null 2> "$T/fid.err"
+rc=$?
+[ $rc -eq 2 ] || fail "--fidelity quick: exit code $rc, expected 2 ($(cat "$T/fid.err"))"
+[ "$(wc -l < "$T/fid.err")" -eq 1 ] || fail "--fidelity quick: stderr is not one line"
+grep -q -- "--fidelity" "$T/fid.err" || fail "--fidelity quick: $(cat "$T/fid.err")"
+[ ! -e "$T/out_fid" ] || fail "--fidelity quick: output written despite bad input"
 echo "calibrate_brazilian_cli: ok"

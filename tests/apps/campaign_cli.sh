@@ -33,6 +33,17 @@ expect_input_error zero_repeats campaign.repeats "$(sed 's/^repeats = .*/repeats
 expect_input_error negative_size campaign.sizes_mm "$(sed 's/^sizes_mm = .*/sizes_mm = [-1]/' <<<"$base")"
 expect_input_error unknown_key campaign.repeat "$(sed 's/^repeats = /repeat = /' <<<"$base")"
 expect_input_error both_lists campaign.speeds_m_s "$(sed 's/^repeats = .*/repeats = 2\nspeeds_m_s = [3]/' <<<"$base")"
+expect_input_error bad_fidelity campaign.fidelity "$(sed 's/^repeats = .*/repeats = 2\nfidelity = "quick"/' <<<"$base")"
+expect_input_error both_radius_keys campaign.spheres_across \
+  "$(sed 's/^repeats = .*/repeats = 2\nsphere_radius_um = 100\nspheres_across = 4/' <<<"$base")"
+# --fidelity on the command line: an unknown name is one line naming the option, exit 2.
+set +e
+"$cb" campaign "$tiny" --fidelity quick -o "$tmp/out_cli_fidelity" --no-progress >/dev/null 2>"$tmp/cli_fidelity.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "--fidelity quick: exit code $rc, expected 2"
+grep -q -- "--fidelity" "$tmp/cli_fidelity.err" || fail "--fidelity quick: $(cat "$tmp/cli_fidelity.err")"
+[ ! -e "$tmp/out_cli_fidelity" ] || fail "--fidelity quick: output folder created on bad input"
 set +e
 "$cb" campaign "$tmp/missing.toml" -o "$tmp/out_missing" >/dev/null 2>"$tmp/missing.err"
 rc=$?

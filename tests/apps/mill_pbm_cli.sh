@@ -128,6 +128,12 @@ bad bad_times bad_times.toml "mill.times_min" "strictly increasing" -- "$tmp/bad
 case_toml bad_choice 's/^type = "batch"/type = "ball"/'
 bad bad_choice bad_choice.toml "mill.type" "expected one of" -- "$tmp/bad_choice.toml"
 
+# --fidelity: an unknown preset is bad input; a preset runs and is recorded in run.json
+bad bad_fidelity "(command line)" "--fidelity" "fast|balanced|accurate" -- "$tmp/good.toml" --fidelity quick
+run_ok fidelity_fast "$tmp/good.toml" --fidelity fast
+grep -q '"fidelity": "fidelity preset fast' "$tmp/ok_fidelity_fast/run.json" ||
+  fail "fidelity_fast: preset not in run.json"
+
 printf 'size_um,cum_passing_pct\n75,70\n150,60\n300,99\n' >"$tmp/nonmonotone.csv"
 bad nonmonotone_compare nonmonotone.csv "line 3, column cum_passing_pct" "non-decreasing" -- \
   "$tmp/good.toml" --compare "$tmp/nonmonotone.csv"

@@ -1,0 +1,51 @@
+#pragma once
+// Fidelity presets of an impact campaign (`calibrate_breakage campaign --fidelity NAME`, or
+// `[campaign] fidelity = "NAME"`): each preset is a named set of four knobs, all of which stay
+// settable as ordinary config keys. An explicit config key always wins over the preset; the
+// preset only fills the keys the config leaves out (coupling/campaign_config.cpp), and its name
+// and values are recorded in the kernels' provenance (kernels.h5 campaign_config).
+//
+//   preset     spheres_across  run.dt_safety  repeats  energies_per_size
+//   fast             12            0.5           2            3
+//   balanced         14            0.4           3            4
+//   accurate         16            0.25          4            5
+//
+// Cost of one impact ~ spheres x steps ~ spheres_across^4 / dt_safety, so accurate costs about
+// (16/12)^4 x 2 x 20/6 = 21 times fast (measured: README "Fidelity presets").
+//
+// spheres_across: agglomerate diameter / sphere diameter of the SMALLEST campaign size, i.e. the
+//   sphere radius R = min(sizes) / (2 spheres_across) (config key sphere_radius_um wins). 12 is
+//   the least at which t10 is resolved at all (x/10 must exceed the one-sphere size x_res ~ 2.3 R,
+//   MODEL.md §1.9, so x/(2R) > 11.5).
+// energies_per_size: that many energies W_m, geometric between the two values of
+//   [campaign] energy_range_J_per_kg (config key energies_J_per_kg or speeds_m_s wins).
+// The bond strength is NOT rescaled with R: the model is scale-free (bond stiffness ~ E r,
+// strength = a stress x r^2, mass ~ r^3), so an agglomerate of given x/R at a given impact speed
+// breaks the same at every R (tests/coupling/test_fidelity.cpp checks it) and the Brazilian
+// calibration, run at a fixed number of spheres across the disc, gives one σ_c for every R.
+// What a preset changes is the resolution x/R; the study (bench/fidelity_study.cpp, README)
+// measures what that costs in accuracy.
+#include <string>
+#include <vector>
+
+namespace pulvis::coupling {
+
+struct CampaignFidelity {
+  std::string name;
+  double spheres_across = 0;
+  double dt_safety = 0;
+  int repeats = 0;
+  int energies_per_size = 0;
+};
+
+/// The three presets, cheapest first.
+const std::vector<CampaignFidelity>& campaign_fidelity_presets();
+/// The names, "fast|balanced|accurate" (for messages and --help).
+std::string fidelity_names();
+/// The preset NAME; an unknown name is an InputError naming FILE and KEY (e.g. "--fidelity").
+const CampaignFidelity& campaign_fidelity(const std::string& name, const std::string& file,
+                                          const std::string& key);
+/// N values geometric from LO to HI (both included; N = 1 gives sqrt(LO HI)).
+std::vector<double> geometric_values(double lo, double hi, int n);
+
+}  // namespace pulvis::coupling

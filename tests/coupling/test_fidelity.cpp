@@ -1,0 +1,192 @@
+// Campaign fidelity presets (coupling/fidelity.hpp): an explicit config key wins over the preset,
+// the preset fills what the config leaves out, fast is cheaper than accurate on every knob, and
+// the rule "the bond strength is not rescaled with the sphere radius" holds because the bonded
+// DEM is scale-free: the same agglomerate in spheres at R and 2R (times scaled with R) breaks the
+// same at the same impact speed.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "common/error.hpp"
+#include "common/toml_util.hpp"
+#include "coupling/campaign_config.hpp"
+#include "coupling/fidelity.hpp"
+#include "dem/impact.hpp"
+
+using namespace pulvis;
+using namespace pulvis::coupling;
+
+namespace {
+
+// A campaign without the preset's knobs; EXTRA lines go into [campaign], RUN into [run].
+CampaignConfig read(const std::string& extra, const std::string& fidelity = "",
+                    const std::string& run = "") {
+  const std::string text = R"(
+[material]
+young_Pa = 2e9
+stiffness_ratio = 0.46
+density_kg_m3 = 1400
+friction_deg = 35
+normal_cohesion_Pa = 5e6
+shear_cohesion_Pa = 2.5e6
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+[campaign]
+sizes_mm = [1.2, 2.4]
+target = "plane"
+energy_range_J_per_kg = [4, 400]
+)" + extra + "\n[run]\nend_time_s = 1e-4\n" +
+                           run + "\n";
+  return read_campaign_config(parse_toml(text, "fid.toml"), "", fidelity);
+}
+
+const CampaignFidelity& preset(const std::string& name) {
+  return campaign_fidelity(name, "test", "fidelity");
+}
+
+}  // namespace
+
+TEST_CASE("fidelity: a preset fills the knobs the config leaves out", "[fidelity]") {
+  const CampaignConfig c = read("", "fast");
+  const CampaignFidelity& p = preset("fast");
+  CHECK(c.fidelity == "fast");
+  CHECK(c.grid.repeats == p.repeats);
+  CHECK(c.impact.dt_safety == p.dt_safety);
+  // R = smallest size / (2 spheres_across): 1.2 mm / 24 = 50 um for fast.
+  CHECK(c.impact.agglomerate.sphere_radius_m == Approx(1.2e-3 / (2 * p.spheres_across)));
+  REQUIRE(c.grid.W_m_J_per_kg.size() == static_cast<std::size_t>(p.energies_per_size));
+  // Geometric between the range ends: 4, 40, 400 J/kg for 3 energies.
+  CHECK(c.grid.W_m_J_per_kg.front() == Approx(4));
+  CHECK(c.grid.W_m_J_per_kg.back() == Approx(400));
+  if (p.energies_per_size == 3) CHECK(c.grid.W_m_J_per_kg[1] == Approx(40));
+  // The speeds follow the energies (plane: v = sqrt(2 W)).
+  CHECK(c.speeds_m_s.front() == Approx(std::sqrt(8.0)));
+  // The preset shows in the provenance note, the knobs named.
+  CHECK(c.fidelity_note.find("fast") != std::string::npos);
+  CHECK(c.fidelity_note.find("repeats") != std::string::npos);
+}
+
+TEST_CASE("fidelity: explicit config keys win over the preset", "[fidelity]") {
+  const CampaignConfig c = read("repeats = 7\nsphere_radius_um = 30\nenergies_per_size = 2",
+                                "accurate", "dt_safety = 0.123");
+  CHECK(c.grid.repeats == 7);
+  CHECK(c.impact.agglomerate.sphere_radius_m == Approx(30e-6));
+  CHECK(c.impact.dt_safety == 0.123);
+  REQUIRE(c.grid.W_m_J_per_kg.size() == 2);
+  CHECK(c.grid.W_m_J_per_kg[0] == Approx(4));
+  CHECK(c.grid.W_m_J_per_kg[1] == Approx(400));
+  // An explicit energy list wins over the range and the preset's count.
+  const std::string text = R"(
+[material]
+young_Pa = 2e9
+stiffness_ratio = 0.46
+density_kg_m3 = 1400
+friction_deg = 35
+normal_cohesion_Pa = 5e6
+shear_cohesion_Pa = 2.5e6
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+[campaign]
+sizes_mm = [1.2]
+target = "plane"
+energies_J_per_kg = [5, 50]
+spheres_across = 6
+)";
+  const CampaignConfig e = read_campaign_config(parse_toml(text, "e.toml"), "", "accurate");
+  CHECK(e.grid.W_m_J_per_kg == std::vector<double>{5, 50});
+  CHECK(e.impact.agglomerate.sphere_radius_m == Approx(1.2e-3 / 12));  // spheres_across wins
+  CHECK(e.grid.repeats == preset("accurate").repeats);
+  // The config's [campaign] fidelity key is used when the command line gives none.
+  CHECK(read("fidelity = \"balanced\"").grid.repeats == preset("balanced").repeats);
+  CHECK(read("fidelity = \"balanced\"", "fast").grid.repeats == preset("fast").repeats);
+}
+
+TEST_CASE("fidelity: without a preset the knobs stay required as before", "[fidelity]") {
+  CHECK_THROWS_AS(read(""), InputError);  // no repeats, no energies_per_size
+  CHECK_THROWS_AS(read("", "quick"), InputError);
+  CHECK_THROWS_AS(read("fidelity = \"quick\"\nrepeats = 1\nenergies_per_size = 2"), InputError);
+  CHECK_THROWS_AS(read("repeats = 1\nsphere_radius_um = 30\nspheres_across = 4", "fast"),
+                  InputError);
+  const CampaignConfig c = read("repeats = 2\nenergies_per_size = 2");
+  CHECK(c.fidelity.empty());
+  CHECK(c.impact.agglomerate.sphere_radius_m == Approx(100e-6));  // the documented default
+}
+
+TEST_CASE("fidelity: fast is cheaper than accurate on every knob, by at least 20 in cost",
+          "[fidelity]") {
+  const auto& ps = campaign_fidelity_presets();
+  REQUIRE(ps.size() == 3);
+  for (std::size_t k = 1; k < ps.size(); ++k) {
+    CHECK(ps[k].spheres_across > ps[k - 1].spheres_across);
+    CHECK(ps[k].dt_safety < ps[k - 1].dt_safety);
+    CHECK(ps[k].repeats > ps[k - 1].repeats);
+    CHECK(ps[k].energies_per_size > ps[k - 1].energies_per_size);
+  }
+  // Cost of a campaign ~ impacts x spheres x steps ~ n_W repeats across^3 across / dt_safety
+  // (MODEL §1.6: dt ~ R, the simulated time fixed). The issue asks fast <= 1/20 of accurate.
+  auto cost = [](const CampaignFidelity& p) {
+    return p.energies_per_size * p.repeats * std::pow(p.spheres_across, 4) / p.dt_safety;
+  };
+  CHECK(cost(preset("accurate")) / cost(preset("fast")) >= 20);
+  // 12 across is the least that resolves t10: x/10 > x_res ~ 2.3 R (MODEL §1.9).
+  CHECK(preset("fast").spheres_across * 2 / 10 > 2.3);
+}
+
+namespace {
+// Simple cubic lattice of touching spheres of radius R within a ball of N sphere diameters,
+// scaled with R (the same lattice in units of R at every R).
+std::string cubic_agglomerate_csv(const std::string& name, int n_across, double radius_m) {
+  const auto path = std::filesystem::temp_directory_path() / ("pulvis_fid_" + name + ".csv");
+  std::ofstream o(path);
+  o.precision(17);
+  o << "x_m,y_m,z_m,radius_m\n";
+  const double half = n_across / 2.0;
+  for (int i = -n_across; i <= n_across; ++i)
+    for (int j = -n_across; j <= n_across; ++j)
+      for (int k = -n_across; k <= n_across; ++k)
+        if ((i * i + j * j + k * k) <= half * half)
+          o << 2 * i * radius_m << ',' << 2 * j * radius_m << ',' << 2 * k * radius_m << ','
+            << radius_m << '\n';
+  return path.string();
+}
+
+dem::ImpactResult scaled_impact(double radius_m, double speed_m_s) {
+  dem::ImpactSpec s;
+  s.material.young_Pa = 2e9;
+  s.material.stiffness_ratio = 0.4;
+  s.material.density_kg_m3 = 1300;
+  s.material.friction_deg = 30;
+  s.material.normal_cohesion_Pa = 2e6;
+  s.material.shear_cohesion_Pa = 1e6;
+  s.material.interaction_ratio = 1.05;
+  s.agglomerate.packing_file =
+      cubic_agglomerate_csv(radius_m < 75e-6 ? "small" : "large", 8, radius_m);
+  s.speed_m_s = speed_m_s;
+  // Times scale with R (dt ~ R sqrt(rho/E), the crossing time ~ R / v).
+  const double scale = radius_m / 50e-6;
+  s.end_time_s = 1e-4 * scale;
+  s.quiet_time_s = 1e-5 * scale;
+  return dem::run_impact(s);
+}
+}  // namespace
+
+TEST_CASE("fidelity: the bonded DEM is scale-free, so sigma_c is not rescaled with R",
+          "[fidelity]") {
+  // Same lattice in spheres, same speed, R = 50 and 100 um: bond stiffness ~ E r, bond strength
+  // = stress x r^2, mass ~ r^3, dt ~ r: the equations in units of R and R sqrt(rho/E) are the
+  // same, so the outcome is identical up to rounding (which contact chaos can amplify a little;
+  // a change of resolution moves them: README "Fidelity presets").
+  const double v = 6;  // W_m = 18 J/kg: partial breakage of this agglomerate
+  const dem::ImpactResult a = scaled_impact(50e-6, v), b = scaled_impact(100e-6, v);
+  REQUIRE(a.spheres == b.spheres);
+  REQUIRE(a.bonds_initial == b.bonds_initial);
+  CHECK(a.steps == Approx(b.steps).epsilon(0.02));
+  CHECK(a.dt_s * 2 == Approx(b.dt_s).epsilon(1e-9));
+  REQUIRE(a.bonds_broken > 0);
+  CHECK(a.bonds_broken == Approx(b.bonds_broken).epsilon(0.03));
+  CHECK(a.largest_fragment_fraction == Approx(b.largest_fragment_fraction).margin(0.02));
+}
