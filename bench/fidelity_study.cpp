@@ -246,7 +246,7 @@ int main(int argc, char** argv) {
     const fs::path gp = fs::path(out) / "fidelity.gp", png = fs::path(out) / "fidelity.png";
     {
       std::ofstream g(gp);
-      g << "set terminal pngcairo size 900,600\nset output '" << png.string() << "'\n"
+      g << "set terminal pngcairo size 900,600 noenhanced\nset output '" << png.string() << "'\n"
         << "set datafile separator ','\nset logscale xy\nset key outside right\n"
         << "set xlabel 'campaign CPU time (impacts) [s]'\n"
         << "set ylabel '|error| against the reference (relative; % passing 75 um: points/100)'\n"

@@ -20,10 +20,8 @@ using namespace pulvis::coupling;
 
 namespace {
 
-// A campaign without the preset's knobs; EXTRA lines go into [campaign], RUN into [run].
-CampaignConfig read(const std::string& extra, const std::string& fidelity = "",
-                    const std::string& run = "") {
-  const std::string text = R"(
+// Coal-like, soft (as data/campaigns/ci_tiny.toml).
+const char* kMaterial = R"(
 [material]
 young_Pa = 2e9
 stiffness_ratio = 0.46
@@ -34,6 +32,12 @@ shear_cohesion_Pa = 2.5e6
 alpha_r = 2
 alpha_tw = 2
 interaction_ratio = 1.05
+)";
+
+// A campaign without the preset's knobs; EXTRA lines go into [campaign], RUN into [run].
+CampaignConfig read(const std::string& extra, const std::string& fidelity = "",
+                    const std::string& run = "") {
+  const std::string text = std::string(kMaterial) + R"(
 [campaign]
 sizes_mm = [1.2, 2.4]
 target = "plane"
@@ -79,17 +83,7 @@ TEST_CASE("fidelity: explicit config keys win over the preset", "[fidelity]") {
   CHECK(c.grid.W_m_J_per_kg[0] == Approx(4));
   CHECK(c.grid.W_m_J_per_kg[1] == Approx(400));
   // An explicit energy list wins over the range and the preset's count.
-  const std::string text = R"(
-[material]
-young_Pa = 2e9
-stiffness_ratio = 0.46
-density_kg_m3 = 1400
-friction_deg = 35
-normal_cohesion_Pa = 5e6
-shear_cohesion_Pa = 2.5e6
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+  const std::string text = std::string(kMaterial) + R"(
 [campaign]
 sizes_mm = [1.2]
 target = "plane"
