@@ -127,6 +127,9 @@ void apply_brazilian_preset(BrazilianCalibrationSpec& c, const std::string& pres
     c.thickness_spheres = 3;
     c.specimens = 2;
     c.tolerance_rel = 0.05;
+    // A 409-sphere disc needs no 4000-sphere source: 1500 spheres (a box of about 19 radii,
+    // tiled 2x2x2 around the disc) halve the one-off packing cost of a first run.
+    c.specimen.source_spheres = 1500;
   } else {
     throw std::invalid_argument("unknown Brazilian preset \"" + preset + "\"");
   }
