@@ -14,6 +14,7 @@
 #include "coupling/campaign_config.hpp"
 #include "coupling/fidelity.hpp"
 #include "dem/impact.hpp"
+#include "tests/dem/fcc_agglomerate.hpp"
 
 using namespace pulvis;
 using namespace pulvis::coupling;
@@ -149,16 +150,9 @@ std::string cubic_agglomerate_csv(const std::string& name, int n_across, double 
 }
 
 dem::ImpactResult scaled_impact(double radius_m, double speed_m_s) {
-  dem::ImpactSpec s;
-  s.material.young_Pa = 2e9;
-  s.material.stiffness_ratio = 0.4;
-  s.material.density_kg_m3 = 1300;
-  s.material.friction_deg = 30;
-  s.material.normal_cohesion_Pa = 2e6;
-  s.material.shear_cohesion_Pa = 1e6;
-  s.material.interaction_ratio = 1.05;
-  s.agglomerate.packing_file =
-      cubic_agglomerate_csv(radius_m < 75e-6 ? "small" : "large", 8, radius_m);
+  // The lattice material of the DEM impact tests (E = 2 GPa, sigma_c = 2 MPa, tau_c = 1 MPa).
+  dem::ImpactSpec s = dem::test::lattice_spec(
+      cubic_agglomerate_csv(radius_m < 75e-6 ? "small" : "large", 8, radius_m));
   s.speed_m_s = speed_m_s;
   // Times scale with R (dt ~ R sqrt(rho/E), the crossing time ~ R / v).
   const double scale = radius_m / 50e-6;
