@@ -45,7 +45,7 @@ struct BrazilianSpec {
   double max_closure_rel = 0.01;
   std::uint64_t packing_seed = 1;      ///< seed of the source packing
   /// Spheres of the generated source packing (tests use small ones; it is tiled to fit the disc).
-  std::size_t source_spheres = 4000;
+  std::size_t source_spheres = source_packing_spheres;
   std::uint64_t orientation_seed = 1;  ///< random orientation / position of the crop
   std::string packing_cache_dir;       ///< "" = no cache
   /// CSV x_m,y_m,z_m,radius_m of an already cropped disc (axis z) used as it is instead of a

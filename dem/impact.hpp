@@ -83,8 +83,6 @@ struct ImpactOutputs {
 /// least MIN_BOX_M along every axis: the generated packing (dem/packing.hpp, cached in CACHE_DIR
 /// when not empty) of N_SPHERES spheres, tiled periodically when the crop needs a larger box
 /// (the generator's box is periodic, so the tiles join without gaps).
-/// Spheres of the generated source packing (its box is about 30 R for R = 100 µm).
-inline constexpr std::size_t source_packing_spheres = 4000;
 Packing source_packing(double radius_m, double r_rel_fuzz, std::uint64_t seed,
                        const std::string& cache_dir, double min_box_m,
                        std::size_t n_spheres = source_packing_spheres);

@@ -4,6 +4,7 @@
 // orientations into agglomerates (spheres) and Brazilian specimens (discs).
 #include <Eigen/Core>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -101,5 +102,9 @@ Packing crop_sphere(const Packing& packing, double diameter_m, std::uint64_t see
 /// along each box axis must fit).
 Packing crop_disc(const Packing& packing, double diameter_m, double thickness_m,
                   std::uint64_t seed);
+
+/// Spheres of a generated source packing of the impact and Brazilian scenes (its box is about
+/// 30 R for R = 100 µm; tiled periodically when a crop needs more).
+inline constexpr std::size_t source_packing_spheres = 4000;
 
 }  // namespace pulvis::dem
