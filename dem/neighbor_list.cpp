@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -162,6 +164,24 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
   max_cutoff_m_ =
       radius.empty() ? 0 : 2.0 * *std::max_element(radius.begin(), radius.end()) + skin_m_;
   ++builds_;
+  derive_affine_fit();
+}
+
+void NeighborList::derive_affine_fit() {
+  affine_fit_ = false;
+  const std::size_t n = x_build_.size();
+  if (n < 4) return;
+  Vec3 m = Vec3::Zero();
+  for (const auto& x : x_build_) m += x;
+  m /= double(n);
+  Mat3 S = Mat3::Zero();
+  for (const auto& x : x_build_) S += (x - m) * (x - m).transpose();
+  // Coplanar or collinear centres: no unique fit, keep the translation-only tests.
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(S, Eigen::EigenvaluesOnly);
+  if (!(eig.eigenvalues()[0] > 1e-12 * eig.eigenvalues()[2])) return;
+  xb_mean_ = m;
+  xb_moment_inv_ = S.inverse();
+  affine_fit_ = true;
 }
 
 bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell,
@@ -178,20 +198,71 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   }
   const double budget = skin_m_ - strain * max_cutoff_m_;
   if (budget <= 0) return true;
-  const double lim2 = 0.25 * budget * budget;
+  // The bound only needs max |δ_j - δ_i| over pairs, which a common translation c of all
+  // spheres leaves unchanged: 2·max|δ - c| bounds it for any c. First c = 0 (one pass); when
+  // that fails, c = the centre of the displacements' bounding box, which discounts the motion
+  // of an agglomerate in flight as a whole. Only min and max are reduced: the answer does not
+  // depend on the order, hence not on the thread count. Periodic cells keep c = 0: positions are
+  // wrapped at rebuilds only, and a rebuild every skin/2 of drift keeps them near the cell.
   const std::ptrdiff_t n = std::ptrdiff_t(x.size());
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
-  bool moved = false;  // a logical or: the same answer in any order
-  if (cell) {
-#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(|| : moved)
-    for (std::ptrdiff_t p = 0; p < n; ++p)
-      moved = moved || (x[p] - A * x_build_[p]).squaredNorm() > lim2;
-  } else {
-#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(|| : moved)
-    for (std::ptrdiff_t p = 0; p < n; ++p)
-      moved = moved || (x[p] - x_build_[p]).squaredNorm() > lim2;
+  auto delta = [&](std::ptrdiff_t p) -> Vec3 {
+    return cell ? Vec3(x[p] - A * x_build_[p]) : Vec3(x[p] - x_build_[p]);
+  };
+  const double lim2 = 0.25 * budget * budget;
+  double d2max = 0;
+  double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) \
+    reduction(max : d2max, hi[:3]) reduction(min : lo[:3])
+  for (std::ptrdiff_t p = 0; p < n; ++p) {
+    const Vec3 d = delta(p);
+    d2max = std::max(d2max, d.squaredNorm());
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], d[a]);
+      hi[a] = std::max(hi[a], d[a]);
+    }
   }
-  return moved;
+  if (d2max <= lim2) return false;
+  if (cell) return true;
+  const Vec3 c(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]));
+  double e2max = 0;
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : e2max)
+  for (std::ptrdiff_t p = 0; p < n; ++p) e2max = std::max(e2max, (delta(p) - c).squaredNorm());
+  if (e2max <= lim2 || !affine_fit_) return e2max > lim2;
+
+  // Affine motion δ = δ̄ + B·(x_build - x̄) + e (least squares; any B would be valid):
+  // r = (I + B)·r_build + e_j - e_i, so a pair first met beyond the cutoff c stays apart while
+  // 2·max|e| < skin - ||B||·c. Partial sums per thread block, added in thread order.
+  struct Sums {
+    Vec3 d = Vec3::Zero();
+    Mat3 dx = Mat3::Zero();
+  };
+  std::vector<Sums> part(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+    const int t = omp_get_thread_num();
+    Sums s;
+    for (std::ptrdiff_t p = n * t / nt; p < n * (t + 1) / nt; ++p) {
+      const Vec3 d = delta(p);
+      s.d += d;
+      s.dx += d * (x_build_[p] - xb_mean_).transpose();
+    }
+    part[std::size_t(t)] = s;
+  }
+  Sums tot;
+  for (const auto& s : part) {
+    tot.d += s.d;
+    tot.dx += s.dx;
+  }
+  const Vec3 d_mean = tot.d / double(n);
+  const Mat3 B = tot.dx * xb_moment_inv_;  // Σ(x_b - x̄) = 0, so δ̄ drops out of the moment
+  const double budget_affine = skin_m_ - B.norm() * max_cutoff_m_;  // Frobenius >= spectral
+  if (!(budget_affine > 0)) return true;
+  double a2max = 0;
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : a2max)
+  for (std::ptrdiff_t p = 0; p < n; ++p)
+    a2max = std::max(a2max, (delta(p) - d_mean - B * (x_build_[p] - xb_mean_)).squaredNorm());
+  return a2max > 0.25 * budget_affine * budget_affine;
 }
 
 }  // namespace pulvis::dem

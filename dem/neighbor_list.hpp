@@ -37,8 +37,10 @@ class NeighborList {
   const std::vector<NeighborPair>& pairs() const { return pairs_; }
 
   /// True when some pair may have come within contact unseen since the build: twice the largest
-  /// displacement relative to the affine motion of the cell, plus the strain of the cell times
-  /// the cutoff, exceeds the skin (see neighbor_list.cpp).
+  /// displacement relative to an affine motion, plus the strain of that motion times the cutoff,
+  /// exceeds the skin. The affine motion is the cell's in a periodic scene and, in an open
+  /// scene, the least-squares fit of the displacements (a flying, spreading agglomerate moves
+  /// nearly affinely); see neighbor_list.cpp.
   bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell, int threads = 1) const;
   std::size_t builds() const { return builds_; }
 
@@ -62,9 +64,14 @@ class NeighborList {
     H_build_inv_ = s.H_build_inv;
     max_cutoff_m_ = s.max_cutoff_m;
     builds_ = s.builds;
+    derive_affine_fit();
   }
 
  private:
+  /// Open scenes: the centroid and inverse second moment of x_build for the affine fit of the
+  /// displacements in needs_rebuild (none when the centres are coplanar or fewer than 4).
+  void derive_affine_fit();
+
   double skin_m_;
   std::vector<NeighborPair> pairs_;
   std::vector<Vec3> x_build_;
@@ -72,6 +79,9 @@ class NeighborList {
   Mat3 H_build_ = Mat3::Identity();
   double max_cutoff_m_ = 0;
   std::size_t builds_ = 0;
+  Vec3 xb_mean_ = Vec3::Zero();
+  Mat3 xb_moment_inv_ = Mat3::Zero();
+  bool affine_fit_ = false;
 };
 
 }  // namespace pulvis::dem
