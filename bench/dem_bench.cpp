@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
   std::size_t steps = 0;
   double damping = 0, restitution = 1;
   std::string packing_csv;
+  double skin_radii = 0;
   app.add_option("--scene", scene, "fcc | agglomerate")
       ->check(CLI::IsMember({"fcc", "agglomerate"}));
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
@@ -73,6 +74,8 @@ int main(int argc, char** argv) {
   app.add_option("--packing", packing_csv,
                  "agglomerate from this packing CSV (x_m,y_m,z_m,radius_m, cropped to 4000 "
                  "spheres) instead of a jittered lattice");
+  app.add_option("--skin", skin_radii,
+                 "Verlet skin in sphere radii (default: the engine's, 0.4 radii)");
   CLI11_PARSE(app, argc, argv);
 
   Material mat = bench_material();
@@ -102,7 +105,8 @@ int main(int argc, char** argv) {
       // Diameter holding ~4000 spheres at the packing's solid fraction.
       const double phi = solid_fraction(pk);
       const double D = 2 * rmean * std::cbrt(4000.0 / phi);
-      const Packing ball = crop_sphere(pk, D, 1);
+      // In the order the impact scene uses (dem/impact.cpp).
+      const Packing ball = spatially_ordered(crop_sphere(pk, D, 1));
       for (std::size_t q = 0; q < ball.size(); ++q)
         p.add_sphere(Vec3(ball.center_m[q][0], ball.center_m[q][1], ball.center_m[q][2]),
                      ball.radius_m[q], kRho);
@@ -126,6 +130,7 @@ int main(int argc, char** argv) {
     std::printf("agglomerate: %zu spheres, %zu bonds\n", n, sim->bond_count());
   }
   sim->set_threads(threads);
+  if (skin_radii > 0) sim->set_skin(skin_radii * kR);
   sim->step();  // neighbour list and first forces outside the timing
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
@@ -141,5 +146,10 @@ int main(int argc, char** argv) {
       "energy_balance_error=%.2e\n",
       scene.c_str(), threads, sim->particles().size(), steps, secs, ps, cpu, ps_cpu,
       sim->neighbor_rebuilds(), sim->broken_bond_events().size(), sim->energy().balance_error());
+  const auto& ph = sim->phase_seconds();
+  std::printf(
+      "phases_s: skin_check=%.3f rebuild=%.3f (search %.3f) forces=%.3f planes=%.3f "
+      "integrate=%.3f\n",
+      ph.skin_check, ph.rebuild, ph.rebuild_search, ph.forces, ph.planes, ph.integrate);
   return 0;
 }

@@ -155,7 +155,7 @@ Packing brazilian_disc(const BrazilianSpec& spec) {
     disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
   }
   // Loose spheres of the crop carry no load and would only ring against the platens.
-  disc = largest_bonded_component(disc, spec.material.interaction_ratio);
+  disc = spatially_ordered(largest_bonded_component(disc, spec.material.interaction_ratio));
   if (disc.size() < 4)
     throw InputError(spec.disc_file.value_or("brazilian spec"), "brazilian.diameter_mm",
                      format_number(spec.diameter_m * 1e3, 6), "a disc of at least 4 spheres");

@@ -230,6 +230,7 @@ void Simulation::restore_state(const H5File& f, const std::string& g) {
     const auto cd =
         read_table(f, g + "/contact_doubles", ci.size() / kContactInts, kContactDoubles);
     contacts_.assign(ci.size() / kContactInts, Contact{});
+    touched_valid_ = false;
     for (std::size_t q = 0; q < contacts_.size(); ++q) {
       Contact& c = contacts_[q];
       const std::int64_t* I = &ci[q * kContactInts];

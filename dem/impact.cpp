@@ -221,7 +221,7 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
     Packing p = read_packing_csv(*spec.agglomerate.packing_file);
     if (p.size() == 0)
       throw InputError(*spec.agglomerate.packing_file, "the packing has no spheres");
-    p = largest_bonded_component(p, spec.material.interaction_ratio);
+    p = spatially_ordered(largest_bonded_component(p, spec.material.interaction_ratio));
     a = rotated(to_agglomerate(p, 0), spec.orientation_seed);
     if (pair) b = rotated(to_agglomerate(p, 0), spec.orientation_seed ^ kSecondCropSeed);
   } else {
@@ -231,12 +231,13 @@ ImpactScene build_impact_scene(const ImpactSpec& spec) {
                                        ag.packing_cache_dir, ag.diameter_m + 4 * rmax);
     const double g = spec.material.interaction_ratio;
     a = to_agglomerate(
-        largest_bonded_component(crop_sphere(src, ag.diameter_m, spec.orientation_seed), g),
+        spatially_ordered(
+            largest_bonded_component(crop_sphere(src, ag.diameter_m, spec.orientation_seed), g)),
         ag.diameter_m);
     if (pair)
       b = to_agglomerate(
-          largest_bonded_component(
-              crop_sphere(src, ag.diameter_m, spec.orientation_seed ^ kSecondCropSeed), g),
+          spatially_ordered(largest_bonded_component(
+              crop_sphere(src, ag.diameter_m, spec.orientation_seed ^ kSecondCropSeed), g)),
           ag.diameter_m);
   }
   if (a.x.empty() || (pair && b.x.empty()))

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
@@ -339,6 +340,34 @@ Packing crop_sphere(const Packing& p, double diameter_m, std::uint64_t seed) {
       out.center_m.push_back({y[0], y[1], y[2]});
       out.radius_m.push_back(p.radius_m[i]);
     }
+  }
+  return out;
+}
+
+Packing spatially_ordered(const Packing& p) {
+  const std::size_t n = p.size();
+  if (n < 2) return p;
+  double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, r_mean = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p.center_m[i][a]);
+    r_mean += p.radius_m[i] / double(n);
+  }
+  const double h = 4 * r_mean;  // two mean diameters
+  auto bin = [&](std::size_t i, int a) { return std::floor((p.center_m[i][a] - lo[a]) / h); };
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) {
+    const double bi[3] = {bin(i, 0), bin(i, 1), p.center_m[i][2]};
+    const double bj[3] = {bin(j, 0), bin(j, 1), p.center_m[j][2]};
+    return std::lexicographical_compare(bi, bi + 3, bj, bj + 3);
+  });
+  Packing out;
+  out.box_m = p.box_m;
+  out.center_m.reserve(n);
+  out.radius_m.reserve(n);
+  for (std::size_t i : order) {
+    out.center_m.push_back(p.center_m[i]);
+    out.radius_m.push_back(p.radius_m[i]);
   }
   return out;
 }

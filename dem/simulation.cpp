@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
+#include <limits>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -149,6 +151,7 @@ std::size_t Simulation::create_bonds() {
     bonds_.push_back(b);
   }
   need_rebuild_ = true;
+  touched_valid_ = false;
   return bonds_.size();
 }
 
@@ -265,9 +268,11 @@ void Simulation::rebuild_neighbors() {
   if (nlist_.skin_m() <= 0) {
     const double mean_r =
         std::accumulate(p_.radius.begin(), p_.radius.end(), 0.0) / double(p_.size());
-    nlist_.set_skin(0.2 * mean_r);
+    nlist_.set_skin(0.4 * mean_r);
   }
+  const auto t0 = std::chrono::steady_clock::now();
   nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, threads_);
+  phase_.rebuild_search += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
   // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
@@ -355,6 +360,7 @@ void Simulation::rebuild_neighbors() {
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;
+  touched_valid_ = false;
 }
 
 std::size_t Simulation::contact_count() const {
@@ -383,8 +389,18 @@ void Simulation::compute_forces() {
   const double now = time_s_;
   Bond* bonds = bonds_.data();
   Contact* contacts = contacts_.data();
-  const std::ptrdiff_t nbonds = std::ptrdiff_t(bonds_.size());
-  const std::ptrdiff_t ncontacts = std::ptrdiff_t(contacts_.size());
+
+  // Thread t takes the contiguous blocks [count·t/nt, count·(t+1)/nt) of the bonds and of the
+  // contacts (both sorted by sphere index) and owns the spheres [n·t/nt, n·(t+1)/nt). Thread 0
+  // sums into p_.f directly, the others into their own buffers, which are cleared and reduced
+  // only over the range their blocks touch: in a spatial order (spatially_ordered) the threads
+  // then share only the spheres at block boundaries.
+  auto block = [nt](std::size_t count, int t) {
+    return std::pair<std::ptrdiff_t, std::ptrdiff_t>(std::ptrdiff_t(count * t / nt),
+                                                     std::ptrdiff_t(count * (t + 1) / nt));
+  };
+  const bool find_touched = nt > 1 && (!touched_valid_ || touched_.size() != std::size_t(nt));
+  if (find_touched) touched_.assign(std::size_t(nt), {0, 0});
 
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
@@ -392,8 +408,34 @@ void Simulation::compute_forces() {
     ThreadScratch& sc = scratch_[tid];
     Vec3* F = tid == 0 ? p_.f.data() : sc.f.data();
     Vec3* T = tid == 0 ? p_.t.data() : sc.t.data();
-    std::fill(F, F + n, Vec3::Zero());
-    std::fill(T, T + n, Vec3::Zero());
+    const auto [b0, b1] = block(bonds_.size(), tid);
+    const auto [c0, c1] = block(contacts_.size(), tid);
+    if (nt == 1) {
+      std::fill(F, F + n, Vec3::Zero());
+      std::fill(T, T + n, Vec3::Zero());
+    } else {
+      if (find_touched) {
+        std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
+        for (std::ptrdiff_t q = b0; q < b1; ++q) {
+          lo = std::min(lo, bonds[q].i);
+          hi = std::max(hi, bonds[q].j + 1);
+        }
+        for (std::ptrdiff_t q = c0; q < c1; ++q) {
+          lo = std::min(lo, contacts[q].i);
+          hi = std::max(hi, contacts[q].j + 1);
+        }
+        touched_[tid] = lo < hi ? std::array<std::int32_t, 2>{lo, hi}
+                                : std::array<std::int32_t, 2>{0, 0};
+      }
+      const auto [s0, s1] = block(n, tid);
+      std::fill(p_.f.data() + s0, p_.f.data() + s1, Vec3::Zero());
+      std::fill(p_.t.data() + s0, p_.t.data() + s1, Vec3::Zero());
+      if (tid > 0) {
+        const auto [lo, hi] = touched_[tid];
+        std::fill(F + lo, F + hi, Vec3::Zero());
+        std::fill(T + lo, T + hi, Vec3::Zero());
+      }
+    }
     KernelEnergy ke;
     double released = 0, cell_work = 0;
     sc.events.clear();
@@ -404,11 +446,10 @@ void Simulation::compute_forces() {
     // (`apart`, true: skip) and kernel (`act`: force on j and pure moment on j), and the
     // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
     // lies along n (no arm torque) and it has no moment.
-    auto sweep = [&](auto* recs, std::ptrdiff_t count, auto with_torque, auto&& apart,
-                     auto&& act) {
+    auto sweep = [&](auto* recs, std::ptrdiff_t q0, std::ptrdiff_t q1, auto with_torque,
+                     auto&& apart, auto&& act) {
       constexpr bool WithTorque = decltype(with_torque)::value;
-#pragma omp for schedule(static) nowait
-      for (std::ptrdiff_t q = 0; q < count; ++q) {
+      for (std::ptrdiff_t q = q0; q < q1; ++q) {
         auto& c = recs[q];
         const int i = c.i, j = c.j;
         Vec3 r = x[j] - x[i];
@@ -438,7 +479,7 @@ void Simulation::compute_forces() {
     };
 
     sweep(
-        bonds, nbonds, std::true_type{},
+        bonds, b0, b1, std::true_type{},
         [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
           if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
           b.fn = 0;
@@ -458,7 +499,7 @@ void Simulation::compute_forces() {
         });
 
     sweep(
-        contacts, ncontacts, std::bool_constant<Friction>{},
+        contacts, c0, c1, std::bool_constant<Friction>{},
         [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
           const double rs = R[c.i] + R[c.j];
           if (d2 < rs * rs) return false;
@@ -477,17 +518,23 @@ void Simulation::compute_forces() {
     sc.released_J = released;
     sc.cell_J = cell_work;
 #pragma omp barrier
-    // Deterministic reduction: thread 0 summed into p_.f directly, others are added in
-    // thread order for each sphere.
+    // Deterministic reduction: thread 0 summed into p_.f directly, the others' buffers are
+    // added in thread order for each sphere, each over its touched range only.
     if (nt > 1) {
-#pragma omp for schedule(static)
-      for (std::ptrdiff_t p = 0; p < std::ptrdiff_t(n); ++p)
-        for (int t = 1; t < nt; ++t) {
-          p_.f[p] += scratch_[t].f[p];
-          p_.t[p] += scratch_[t].t[p];
+      const auto [s0, s1] = block(n, tid);
+      for (int t = 1; t < nt; ++t) {
+        const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, touched_[t][0]);
+        const std::ptrdiff_t hi = std::min<std::ptrdiff_t>(s1, touched_[t][1]);
+        const Vec3* Ft = scratch_[t].f.data();
+        const Vec3* Tt = scratch_[t].t.data();
+        for (std::ptrdiff_t p = lo; p < hi; ++p) {
+          p_.f[p] += Ft[p];
+          p_.t[p] += Tt[p];
         }
+      }
     }
   }
+  if (find_touched) touched_valid_ = true;
   for (int t = 0; t < nt; ++t) {
     const ThreadScratch& sc = scratch_[t];
     book_.friction_dissipated += sc.friction_J;
@@ -697,7 +744,18 @@ void Simulation::step() {
       scratch_.size() != std::size_t(threads_))
     prepare_first_step();
   const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
-  if (need_rebuild_ || nlist_.needs_rebuild(p_.x, cell, threads_)) rebuild_neighbors();
+  using Clock = std::chrono::steady_clock;
+  auto lap = [last = Clock::now()](double& into) mutable {
+    const auto now = Clock::now();
+    into += std::chrono::duration<double>(now - last).count();
+    last = now;
+  };
+  const bool rebuild = need_rebuild_ || nlist_.needs_rebuild(p_.x, cell, threads_);
+  lap(phase_.skin_check);
+  if (rebuild) {
+    rebuild_neighbors();
+    lap(phase_.rebuild);
+  }
 
   const SceneFeatures ft = features();
   const bool viscous = beta_ > 0;
@@ -726,7 +784,11 @@ void Simulation::step() {
     PULVIS_DEM_CASE(15)
 #undef PULVIS_DEM_CASE
   }
-  if (ft.planes) compute_planes();
+  lap(phase_.forces);
+  if (ft.planes) {
+    compute_planes();
+    lap(phase_.planes);
+  }
 
   const bool cundall = damping_ > 0;
   if (cundall && ft.cell_deformation)
@@ -735,6 +797,7 @@ void Simulation::step() {
     integrate<true, false>();
   else
     integrate<false, false>();  // the fluctuating velocity only matters to damping
+  lap(phase_.integrate);
 
   if (!book_started_) {
     // Energy at time 0 (state of this first force evaluation) minus what this step booked.

@@ -81,7 +81,9 @@ class Simulation {
   /// Cundall local damping λ in [0, 1) (MODEL §1.6).
   void set_damping(double lambda);
   double damping() const { return damping_; }
-  /// Verlet skin [m]; default 0.2·(mean R), chosen at the first step.
+  /// Verlet skin [m]; default 0.4·(mean R), chosen at the first step (in the
+  /// 4000-sphere impact bench 0.4 needs 54 rebuilds in 2000 steps against 113 at 0.2, for the same
+  /// force cost; bench/dem_bench --skin).
   void set_skin(double skin_m);
   /// Threads for the force and integration loops (>= 1). Same input and thread count give
   /// bit-identical results.
@@ -126,6 +128,13 @@ class Simulation {
   std::size_t contact_count() const;  ///< touching unbonded contacts
   const std::vector<Contact>& contacts() const { return contacts_; }
   std::size_t neighbor_rebuilds() const { return nlist_.builds(); }
+  /// Wall seconds spent in each phase of step() since construction: the skin check, the
+  /// neighbour rebuilds, the interaction forces, the planes and the integration.
+  struct PhaseSeconds {
+    double skin_check = 0, rebuild = 0, forces = 0, planes = 0, integrate = 0;
+    double rebuild_search = 0;  ///< the part of `rebuild` spent finding the pairs
+  };
+  const PhaseSeconds& phase_seconds() const { return phase_; }
 
   // ---- checkpoints (dem/checkpoint.cpp) ----
   /// Writes the whole dynamic state into GROUP (created) of F: spheres (x, v, ω, f, t), bonds
@@ -184,8 +193,14 @@ class Simulation {
   };
   std::vector<ThreadScratch> scratch_;
   std::vector<std::array<double, 8>> partial_;  // per-thread sums of the particle loops
+  // Per thread, the sphere index range [lo, hi) its blocks of bonds and contacts touch: its
+  // force buffer is cleared and reduced over that range only. Invalid whenever the bond or
+  // contact list changes (create_bonds, rebuild_neighbors, restore_state).
+  std::vector<std::array<std::int32_t, 2>> touched_;
+  bool touched_valid_ = false;
   EnergyBook book_;
   bool book_started_ = false;
+  PhaseSeconds phase_;
 };
 
 }  // namespace pulvis::dem
