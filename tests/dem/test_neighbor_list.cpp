@@ -73,3 +73,54 @@ TEST_CASE("find_pairs: the same pairs as a brute force, for 1 and 2 threads",
     }
   }
 }
+
+// The skin check (NeighborList::needs_rebuild) may skip a rebuild only when no pair beyond the
+// cutoff at the build can have come within contact. Move spheres by a large affine motion
+// (translation, rotation, expansion: the cases the bounding-box and affine-fit tests discount)
+// plus a random part, and whenever the check says "no rebuild" every touching pair (brute
+// force) must be among the listed pairs.
+TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under affine motion",
+          "[neighbor]") {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> g(0, 1);
+  const double R = 1.0, skin = 0.4;
+  std::vector<Vec3> x;
+  std::vector<double> r;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j)
+      for (int k = 0; k < 6; ++k) {
+        x.emplace_back(2.05 * R * Vec3(i, j, k) + 0.05 * Vec3(u(rng), u(rng), u(rng)));
+        r.push_back(R * (0.9 + 0.2 * u(rng)));
+      }
+  // Random part: a walk with random velocities, new ones at each rebuild.
+  std::vector<Vec3> v(x.size()), w(x.size(), Vec3::Zero());
+  for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
+  NeighborList nl(skin);
+  nl.build(x, r, nullptr);
+  int skipped = 0, rebuilt = 0;
+  for (int step = 1; step <= 400; ++step) {
+    const double t = 1e-3 * step;
+    // Affine part: translation 20 R, rotation 0.1 rad, expansion 2 % over the run.
+    const double a = 0.25 * t, s = 1 + 0.05 * t;
+    Mat3 Q;
+    Q << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+    std::vector<Vec3> y(x.size());
+    for (std::size_t p = 0; p < x.size(); ++p) {
+      w[p] += 1e-3 * v[p];
+      y[p] = s * (Q * x[p]) + Vec3(50 * R * t, 0, 0) + w[p];
+    }
+    if (nl.needs_rebuild(y, nullptr)) {
+      ++rebuilt;
+      nl.build(y, r, nullptr);
+      for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
+      continue;
+    }
+    ++skipped;
+    const auto listed = keys(nl.pairs());
+    for (const auto& k : brute_force(y, r, nullptr, 1.0, 0.0))
+      REQUIRE(std::binary_search(listed.begin(), listed.end(), k));
+  }
+  // The affine part alone moves spheres by far more than the skin; most steps still skip.
+  CHECK(skipped > 10 * rebuilt);
+}
