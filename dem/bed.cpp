@@ -501,13 +501,18 @@ void BedSimulation::prepare(const std::function<void(double)>& progress) {
         rate = std::min(rate, slow);
         s.set_velocity_gradient(-rate * Mat3::Identity(), true);
       }
-      if (left < rate * dt) {  // last step lands exactly on the target volume
+      // The last step lands on the target volume up to round-off, and the loop ends there: a
+      // volume left a few ulps above the target would otherwise ask for a rate that rounds to
+      // zero, and the loop would step at a fixed cell forever.
+      const bool last = left < rate * dt;
+      if (last) {
         const double r = (1 - std::pow(target_volume_m3_ / s.cell().volume_m3(), 1.0 / 3)) / dt;
         s.set_velocity_gradient(-r * Mat3::Identity(), true);
       }
       s.step();
       ++steps;
       if (progress && steps % 200 == 0) progress(1 - left / strain_total);
+      if (last) break;
     }
     s.set_velocity_gradient(Mat3::Zero(), true);
   }

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <vector>
 
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
@@ -113,42 +114,84 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
   CHECK(b.work_stress_J == Approx(input).epsilon(0.10));
 }
 
-// Hidden ([.]: more than 5 CPU minutes, too slow for CI; not completed once): 10 agglomerates
-// of 0.7 mm (237 spheres), σ_c = 0.4 MPa, confined shear under 0.1 MPa to γ = 0.1 at 5 and 15 1/s (a factor
-// 3); I = γ̇·D·sqrt(ρ/p) ≈ 5·7e-4·sqrt(1350/1e5) ≈ 4e-4 and 1.2e-3 at the target pressure
-// (larger at the bed's lower mean pressure). The same preparation for both (fixed prep rate).
-// Tolerance: the broken-bond counts N ≈ 100-200 fluctuate at least like Poisson counts, the
-// difference of two by sqrt(N1 + N2) ≈ 10-14 % of N; 25 % is about 2 sigma. Run it with
-// `test_dem "[bed-slow]"`; the result measured once is in docs/bed.md.
-TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I",
-          "[.][bed-slow]") {
-  auto run = [](double rate) {
+// Rate independence at low inertial number I = γ̇·D·sqrt(ρ/p). 10 agglomerates of 0.7 mm (~240
+// spheres), σ_c = 0.4 MPa, confined shear under 50 kPa (the confining stage reaches its
+// tolerance, so the loading stage measures shear breakage, not the tail of the compaction) to
+// γ = 0.1 at 5 and 15 1/s: I ≈ 7e-4 and 2e-3 at the bed's mean pressure (≈ 30 kPa), well below
+// the ~1e-2 where dense granular flow leaves the quasi-static regime (GDR MiDi 2004). Each seed's
+// preparation is done once and restored (checkpoint) for every rate, so the rates differ in the
+// loading only. Four seeds (placements whose agglomerates fit half the cell at this solid
+// fraction; seeds 2, 4, 6 are refused by that check). 27 CPU s (measured under load).
+// Statistic: D = Σ N_slow - Σ N_fast over the seeds, N the bonds broken while loading. Broken
+// bonds are not independent (one break loads its neighbours), so the Poisson σ = sqrt(ΣN1 + ΣN2)
+// understates the scatter; σ is the larger of it and the paired scatter of the per-seed
+// differences, sqrt(n·var(d_s)). |D| <= 3σ. The converse uses the same seeds, preparations and
+// statistic at 1800 1/s (I ≈ 0.3): there the bed breaks much less per unit strain and |D| > 3σ,
+// so the check can fail.
+TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I", "[bed]") {
+  const std::vector<std::uint64_t> seeds{1, 5, 7, 8};
+  const std::vector<double> rates{5, 15, 1800};
+  const auto dir = std::filesystem::temp_directory_path() / "pulvis_test_bed_rate";
+  std::filesystem::create_directories(dir);
+  const std::string ck = (dir / "prepared.h5").string();
+  auto spec = [](std::uint64_t seed, double rate) {
     BedSpec s = servo_spec(4e5, rate, 0.1);
     s.feed = {{0.7e-3, 1.0}};
     s.agglomerates = 10;
-    s.prep_strain_rate_1_s = 2000;  // the same preparation for both rates
+    s.confining_stress_Pa = 5e4;
+    s.confine_max_strain = 3;   // room to reach the 5 % tolerance from the dilute start
+    s.prep_strain_rate_1_s = 2000;
     s.samples = 10;
-    BedSimulation bed(s, source());
-    bed.prepare();
-    bed.load();
-    return bed.result();
+    s.seed = seed;
+    return s;
   };
-  const BedResult slow = run(5), fast = run(15);
-  auto broken = [](const BedResult& r) {
-    return double(r.broken_tension + r.broken_shear + r.broken_moment);
-  };
-  for (const BedResult* r : {&slow, &fast}) {
-    const BedSample& a = r->samples[r->samples.size() / 2];
-    const BedSample& b = r->samples.back();
-    const double half = double(b.broken_tension + b.broken_shear + b.broken_moment -
-                               a.broken_tension - a.broken_shear - a.broken_moment);
-    WARN("spheres " << r->spheres << " I " << b.inertial_number << " p "
-                    << -b.stress_Pa.trace() / 3 << " broken " << broken(*r) << " second half "
-                    << half << " prep broken " << r->bonds_broken_prep << " confined "
-                    << r->confined << " S_strain " << r->classes[0].selection_per_strain
-                    << " steps " << r->steps);
+  // broken[rate][seed]
+  std::vector<std::vector<double>> broken(rates.size());
+  for (std::uint64_t seed : seeds) {
+    {
+      BedSimulation prep(spec(seed, rates[0]), source());
+      prep.prepare();
+      REQUIRE(prep.result().confined);
+      prep.save_checkpoint(ck, "rate test");
+    }
+    for (std::size_t k = 0; k < rates.size(); ++k) {
+      BedSimulation bed(spec(seed, rates[k]), source());
+      bed.restore_checkpoint(ck, "rate test");
+      bed.load();
+      const BedResult r = bed.result();
+      double I = 0, p = 0;
+      for (std::size_t q = 1; q < r.samples.size(); ++q) {
+        I += r.samples[q].inertial_number / double(r.samples.size() - 1);
+        p += -r.samples[q].stress_Pa.trace() / 3 / double(r.samples.size() - 1);
+      }
+      broken[k].push_back(double(r.broken_tension + r.broken_shear + r.broken_moment));
+      WARN("seed " << seed << ", " << r.spheres << " spheres, rate " << rates[k]
+                   << " 1/s: mean I " << I << ", mean p " << p << " Pa, bonds broken "
+                   << broken[k].back() << " in " << r.steps << " steps");
+      if (k < 2) CHECK(I < 3e-3);
+      else CHECK(I > 0.1);
+    }
   }
-  CHECK(broken(fast) == Approx(broken(slow)).epsilon(0.25));
+  std::filesystem::remove_all(dir);
+  auto compare = [&](std::size_t a, std::size_t b) {
+    const std::size_t n = seeds.size();
+    double sa = 0, sb = 0, mean_d = 0;
+    for (std::size_t q = 0; q < n; ++q) {
+      sa += broken[a][q];
+      sb += broken[b][q];
+      mean_d += (broken[a][q] - broken[b][q]) / double(n);
+    }
+    double var_d = 0;
+    for (std::size_t q = 0; q < n; ++q)
+      var_d += std::pow(broken[a][q] - broken[b][q] - mean_d, 2) / double(n - 1);
+    const double sigma = std::max(std::sqrt(sa + sb), std::sqrt(double(n) * var_d));
+    WARN("rates " << rates[a] << " and " << rates[b] << " 1/s: bonds broken " << sa << " and "
+                  << sb << " over " << n << " seeds, D = " << sa - sb << ", sigma " << sigma
+                  << " (Poisson " << std::sqrt(sa + sb) << ")");
+    return std::abs(sa - sb) / sigma;
+  };
+  CHECK(compare(0, 1) <= 3);  // low I: the same breakage per unit strain
+  CHECK(compare(0, 2) > 3);   // converse, high I: the rate shows
 }
 
 TEST_CASE("bed: a run interrupted at a checkpoint and resumed is bit-identical", "[bed]") {
