@@ -1,12 +1,15 @@
 #include "coupling/bed_kernels.hpp"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "common/atomic_file.hpp"
 #include "common/h5_file.hpp"
 #include "common/version.hpp"
+#include "common/error.hpp"
 #include "coupling/breakage_probability.hpp"
+#include "coupling/impact_outcome.hpp"
 
 namespace pulvis::coupling {
 
@@ -55,21 +58,47 @@ BedKernels bed_kernels(const dem::BedSpec& spec, const dem::BedResult& r, std::s
 }
 
 void compare_with_impact(BedKernels& k, const Kernels& impact) {
+  compare_with_impact(k, impact.probability);
+}
+
+void compare_with_impact(BedKernels& k, const ProbabilityFit& impact) {
   const std::size_t n = k.grid.size();
+  const double f = impact.f_mat_kg_per_J_m, C = impact.x_w_min_J_m_per_kg;
+  k.impact_f_mat_kg_per_J_m = f;
+  k.impact_x_w_min_J_m_per_kg = C;
   k.P_impact = Eigen::VectorXd::Zero(n);
   k.broken_fraction_bed = Eigen::VectorXd::Zero(n);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  k.W_efold_bed_J_per_kg = Eigen::VectorXd::Constant(n, nan);
+  k.W_efold_impact_J_per_kg = Eigen::VectorXd::Constant(n, nan);
   for (std::size_t i = 0; i < n; ++i) {
     if (!k.measured[i]) continue;
+    const double x = k.grid.upper_m_of(i);
     // One stressing event with all of the bed's specific energy (MODEL §2, k = 1).
-    k.P_impact[i] = breakage_probability(k.grid.upper_m_of(i), k.specific_energy_J_per_kg,
-                                         impact.probability.f_mat_kg_per_J_m,
-                                         impact.probability.x_w_min_J_m_per_kg, 1);
+    k.P_impact[i] = breakage_probability(x, k.specific_energy_J_per_kg, f, C, 1);
     // First order: broken fraction after the run = 1 - exp(-S_γ·γ).
     k.broken_fraction_bed[i] =
         1 - std::exp(-k.S_per_strain[i] *
                      (k.specific_energy_per_strain_J_per_kg > 0
                           ? k.specific_energy_J_per_kg / k.specific_energy_per_strain_J_per_kg
                           : 0));
+    if (k.S_per_strain[i] > 0)
+      k.W_efold_bed_J_per_kg[i] = k.specific_energy_per_strain_J_per_kg / k.S_per_strain[i];
+    if (f > 0) k.W_efold_impact_J_per_kg[i] = C / x + 1 / (f * x);
+  }
+}
+
+ProbabilityFit impact_probability_from_campaign(const std::filesystem::path& dir) {
+  std::vector<ImpactOutcome> outcomes;
+  for (auto& [index, o] : read_cases(dir)) outcomes.push_back(std::move(o));
+  if (outcomes.empty())
+    throw InputError(dir.string(), "cases", "(none)",
+                     "a campaign folder with finished impacts in cases/case_NNNNNN.csv");
+  try {
+    return fit_breakage_probability(probability_cells(outcomes));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(dir.string(),
+                     std::string("the campaign's impacts cannot be fitted: ") + e.what());
   }
 }
 
@@ -99,6 +128,10 @@ void write_bed_kernels_h5(const std::filesystem::path& file, const BedKernels& k
       f.create_group("comparison");
       write_vector(f, "comparison/P_impact", k.P_impact);
       write_vector(f, "comparison/broken_fraction_bed", k.broken_fraction_bed);
+      write_vector(f, "comparison/W_efold_bed_J_per_kg", k.W_efold_bed_J_per_kg);
+      write_vector(f, "comparison/W_efold_impact_J_per_kg", k.W_efold_impact_J_per_kg);
+      f.set_attr("comparison", "f_mat_kg_per_J_m", k.impact_f_mat_kg_per_J_m);
+      f.set_attr("comparison", "x_w_min_J_m_per_kg", k.impact_x_w_min_J_m_per_kg);
     }
   });
 }
@@ -111,12 +144,14 @@ void write_bed_kernels_csv(const std::filesystem::path& file, const BedKernels& 
       << k.specific_energy_J_per_kg << " J/kg, " << k.program_version << "\n";
     o << "class,upper_um,measured,S_per_s,S_per_strain";
     const bool cmp = k.P_impact.size() == static_cast<Eigen::Index>(k.grid.size());
-    if (cmp) o << ",P_impact_at_equal_energy,broken_fraction_bed";
+    if (cmp) o << ",P_impact_at_equal_energy,broken_fraction_bed,W_efold_bed_J_per_kg,W_efold_impact_J_per_kg";
     o << '\n';
     for (std::size_t i = 0; i < k.grid.size(); ++i) {
       o << i << ',' << k.grid.upper_m[i] * 1e6 << ',' << k.measured[i] << ',' << k.S_per_s[i] << ','
         << k.S_per_strain[i];
-      if (cmp) o << ',' << k.P_impact[i] << ',' << k.broken_fraction_bed[i];
+      if (cmp)
+        o << ',' << k.P_impact[i] << ',' << k.broken_fraction_bed[i] << ','
+          << k.W_efold_bed_J_per_kg[i] << ',' << k.W_efold_impact_J_per_kg[i];
       o << '\n';
     }
   });

@@ -11,7 +11,8 @@
 //   /grid/upper_um (attribute ratio)
 //   /selection/S_per_s, S_per_strain, measured (0/1: a feed class of the bed)
 //   /breakage/b [classes x classes], extrapolated (0/1: rows finer than 3 x_res)
-//   /comparison/ (only with impact kernels) P_impact, broken_fraction_bed [classes]
+//   /comparison/ (only with impact kernels) P_impact, broken_fraction_bed, W_efold_bed_J_per_kg,
+//      W_efold_impact_J_per_kg [classes]; attributes f_mat_kg_per_J_m, x_w_min_J_m_per_kg
 #include <Eigen/Dense>
 #include <filesystem>
 #include <optional>
@@ -37,6 +38,11 @@ struct BedKernels {
   /// With impact kernels: P(x_i, W) of the impact fit at the bed's specific energy W (one
   /// stressing event carrying all of it, MODEL §2) next to the bed's broken fraction.
   Eigen::VectorXd P_impact, broken_fraction_bed;
+  /// Specific energy per e-fold of the unbroken fraction: in the bed W_γ/S_γ (the energy input
+  /// per unit strain over the selection per unit strain), for impacts the single-event W_m with
+  /// P = 1 - 1/e, W_m,min + 1/(f_Mat·x) (MODEL §2). Lower = the energy breaks more.
+  Eigen::VectorXd W_efold_bed_J_per_kg, W_efold_impact_J_per_kg;
+  double impact_f_mat_kg_per_J_m = 0, impact_x_w_min_J_m_per_kg = 0;
 };
 
 /// Builds the kernels of one bed run. CLASSES: grid classes below the top (sink included).
@@ -44,6 +50,12 @@ BedKernels bed_kernels(const dem::BedSpec& spec, const dem::BedResult& result,
                        std::size_t classes = 16);
 /// Fills P_impact / broken_fraction_bed from impact-campaign kernels at equal specific energy.
 void compare_with_impact(BedKernels& k, const Kernels& impact);
+/// The same from a breakage-probability fit alone (a campaign whose t10 cannot be fitted).
+void compare_with_impact(BedKernels& k, const ProbabilityFit& impact);
+/// The Vogel-Peukert fit (MODEL §2) of the finished impacts of the campaign folder DIR
+/// (DIR/cases/case_*.csv), for campaigns too coarse for the t10 fit and so without kernels.h5.
+/// InputError naming DIR when it has no cases or the outcomes cannot identify the fit.
+ProbabilityFit impact_probability_from_campaign(const std::filesystem::path& dir);
 
 void write_bed_kernels_h5(const std::filesystem::path& file, const BedKernels& k);
 /// DIR/bed_kernels.csv for people: one row per class.

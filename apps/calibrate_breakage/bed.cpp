@@ -29,6 +29,7 @@ struct BedArgs {
   std::string config;
   std::string out = "bed_out";
   std::string impact_kernels;
+  std::string impact_campaign;
   int threads = 0;
   long stop_after_steps = -1;
   bool quiet = false;
@@ -64,6 +65,12 @@ std::optional<dem::BedResult> run_one(const dem::BedSpec& spec, const TomlDoc& d
   k.config = doc.text;
   if (!a.impact_kernels.empty())
     coupling::compare_with_impact(k, coupling::read_kernels(a.impact_kernels));
+  else if (!a.impact_campaign.empty())
+    coupling::compare_with_impact(k, coupling::impact_probability_from_campaign(a.impact_campaign));
+  if (k.P_impact.size() > 0 && !a.quiet)
+    std::cerr << "bed: impact fit f_Mat = " << k.impact_f_mat_kg_per_J_m
+              << " kg/(J m), x*W_m,min = " << k.impact_x_w_min_J_m_per_kg
+              << " J m/kg (comparison in bed_kernels.csv)\n";
   coupling::write_bed_kernels_h5(dir / "bed_kernels.h5", k);
   coupling::write_bed_kernels_csv(dir / "bed_kernels.csv", k);
   return r;
@@ -214,6 +221,10 @@ void register_bed(CLI::App& app, Action& run) {
   sub->add_option("--threads", args->threads, "threads (overrides [run] threads)");
   sub->add_option("--impact-kernels", args->impact_kernels,
                   "impact kernels.h5 to compare with at equal specific energy");
+  sub->add_option("--impact-campaign", args->impact_campaign,
+                  "impact campaign folder (its cases/) whose breakage-probability fit to compare "
+                  "with, for campaigns without kernels.h5 (t10 not resolved)")
+      ->excludes(sub->get_option("--impact-kernels"));
   sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
   sub->add_flag("--quiet", args->quiet, "no progress line");
   sub->add_option("--stop-after-steps", args->stop_after_steps,

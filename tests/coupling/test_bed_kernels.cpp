@@ -115,3 +115,34 @@ TEST_CASE("bed kernels: S_i and b_ij on the grid from a synthetic bed", "[bed_ke
   CHECK(k.extrapolated(4, 0) == 1);
   CHECK(k.specific_energy_per_strain_J_per_kg == Approx(300));
 }
+
+TEST_CASE("bed kernels: comparison with an impact probability fit at equal energy",
+          "[bed_kernels]") {
+  // A bed of one 0.8 mm class with S_γ = 2 per strain, W = 30 J/kg over γ = 0.1 (300 J/kg per
+  // strain). Impact fit f_Mat = 500 kg/(J·m), x·W_min = 4e-3 J·m/kg (W_min = 5 J/kg at 0.8 mm).
+  dem::BedResult res;
+  dem::BedParent p;
+  p.diameter_m = 0.8e-3;
+  p.mass_kg = 1;
+  res.parents = {p};
+  res.specific_energy_J_per_kg = 30;
+  dem::BedClassResult c;
+  c.diameter_m = 0.8e-3;
+  c.selection_per_strain = 2;
+  c.breakage_distribution.assign(12, 0.0);
+  res.classes = {c};
+  dem::BedSpec spec;
+  spec.end_strain = 0.1;
+  coupling::BedKernels k = coupling::bed_kernels(spec, res, 4);
+  coupling::ProbabilityFit fit;
+  fit.f_mat_kg_per_J_m = 500;
+  fit.x_w_min_J_m_per_kg = 4e-3;
+  coupling::compare_with_impact(k, fit);
+  // Hand numbers: P = 1 - exp(-500·0.8e-3·(30 - 5)) = 1 - e^-10; bed 1 - e^(-2·0.1) = 0.181269.
+  CHECK(k.P_impact[0] == Approx(1 - std::exp(-10.0)).epsilon(1e-12));
+  CHECK(k.broken_fraction_bed[0] == Approx(0.1812692469).epsilon(1e-9));
+  // Energy per e-fold: bed 300 / 2 = 150 J/kg; impact W_min + 1/(f·x) = 5 + 2.5 = 7.5 J/kg.
+  CHECK(k.W_efold_bed_J_per_kg[0] == Approx(150).epsilon(1e-12));
+  CHECK(k.W_efold_impact_J_per_kg[0] == Approx(7.5).epsilon(1e-12));
+  CHECK(std::isnan(k.W_efold_bed_J_per_kg[1]));  // not a feed class
+}
