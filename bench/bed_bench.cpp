@@ -3,8 +3,13 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <fstream>
 #include <iostream>
+#include <map>
+#include <string>
+#include <thread>
 
 #include "common/cli_main.hpp"
 #include "dem/bed.hpp"
@@ -64,9 +69,23 @@ int main(int argc, char** argv) {
     s.samples = 10;
     s.confine_max_strain = 1e-9;  // no confining stage: only the loading is timed
     std::printf("# source packing: %zu spheres in %.1f s\n", src.size(), t_pack);
+    // What the figures mean depends on the machine's load: with more runnable threads than
+    // cores the wall rate measures the others' jobs, and OpenMP's default active wait spins in
+    // the barriers, so the CPU rate of >1 thread counts spinning (OMP_WAIT_POLICY=passive
+    // makes it count work). Printed so that a figure is never read without its conditions.
+    {
+      std::ifstream la("/proc/loadavg");
+      std::string l1;
+      la >> l1;
+      const char* wait = std::getenv("OMP_WAIT_POLICY");
+      std::printf("# hardware threads %u, load average (1 min) %s, OMP_WAIT_POLICY %s\n",
+                  std::thread::hardware_concurrency(), l1.empty() ? "?" : l1.c_str(),
+                  wait ? wait : "(unset: active spinning)");
+    }
     std::printf(
         "threads,spheres,agglomerates,steps,wall_s,particle_steps_per_s,cpu_s,"
         "particle_steps_per_cpu_s\n");
+    std::map<int, std::pair<double, double>> rate;  // threads -> (wall, cpu) particle-steps/s
     for (int nt : threads) {
       s.threads = nt;
       const double dt = BedSimulation(s, src).sim().time_step();
@@ -83,7 +102,14 @@ int main(int argc, char** argv) {
                   r.wall_s, r.particle_steps_per_s, cpu,
                   cpu > 0 ? double(r.spheres) * double(r.steps) / cpu : 0.0);
       std::fflush(stdout);
+      rate[nt] = {r.particle_steps_per_s, cpu > 0 ? double(r.spheres) * double(r.steps) / cpu : 0};
     }
+    if (rate.count(1))
+      for (const auto& [nt, w_c] : rate)
+        if (nt > 1 && rate[1].first > 0 && rate[1].second > 0)
+          std::printf("# %d threads / 1 thread: wall speed-up %.2f, CPU efficiency %.2f "
+                      "(1 = no parallel overhead)\n",
+                      nt, w_c.first / rate[1].first, w_c.second / rate[1].second);
     return 0;
   });
 }
