@@ -289,6 +289,27 @@ void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
       });
 }
 
+double brazilian_slope_through_origin(const std::vector<BrazilianEvaluation>& history) {
+  // With τ_c/σ_c fixed, every strength of the bond law (tension σ_c·A, Mohr-Coulomb τ_c·A +
+  // σ·tan φ·A, the moment limits) and every spring (linear, strength-independent) make the
+  // quasi-static disc positively homogeneous of degree 1: scaling σ_c by λ scales every force,
+  // displacement and hence F_max by λ, so σ_t = b·σ_c with no intercept (Cundall damping, the
+  // relative stop rule and the linear contact springs scale the same way). What breaks the
+  // scaling is the fixed platen speed: at a larger σ_c the peak comes later, after more steps,
+  // at a relatively slower loading, and the small dynamic differences decide which of several
+  // nearly critical bonds breaks first. That puts steps and a slight curvature on the line, not
+  // an offset. Hence the fit through the origin: one parameter, its lever arm is σ_c itself (not
+  // the narrow spread of the evaluated σ_c, which makes a free-intercept slope as jumpy as a
+  // secant), b = Σ σ_c·σ_t / Σ σ_c², the ordinary least squares of σ_t = b·σ_c.
+  double sxy = 0, sxx = 0;
+  for (const auto& e : history) {
+    sxy += e.normal_cohesion_Pa * e.mean_Pa;
+    sxx += e.normal_cohesion_Pa * e.normal_cohesion_Pa;
+  }
+  if (!(sxx > 0)) throw std::invalid_argument("brazilian_slope_through_origin: no evaluation");
+  return sxy / sxx;
+}
+
 namespace {
 
 /// The N specimens at one σ_c, cached by value (Brent re-evaluates its bracket ends).
@@ -514,33 +535,17 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
   res.shear_cohesion_Pa = c.shear_to_normal_cohesion * root;
   res.simulated_tensile_strength_Pa = res.final_evaluation.mean_Pa;
   res.simulated_std_Pa = res.final_evaluation.std_Pa;
-  // Local slope: the secant through the evaluations nearest the root on either side (or the
-  // nearest one, with the proportional fallback σ_t/σ_c).
+  // Slope dσ_t/dσ_c: the proportional least-squares fit over every evaluation of the search
+  // (brazilian_slope_through_origin), not a secant of neighbouring evaluations: σ_t(σ_c) steps
+  // where a bond breaks earlier or later, and a secant across a step is anything.
   {
-    const BrazilianEvaluation* below = nullptr;
-    const BrazilianEvaluation* above = nullptr;
-    for (const auto& e : res.history) {
-      if (e.normal_cohesion_Pa < root &&
-          (!below || e.normal_cohesion_Pa > below->normal_cohesion_Pa))
-        below = &e;
-      if (e.normal_cohesion_Pa > root &&
-          (!above || e.normal_cohesion_Pa < above->normal_cohesion_Pa))
-        above = &e;
-    }
     const BrazilianEvaluation& me = res.final_evaluation;
-    double slope = me.mean_Pa / root;
-    if (below && above)
-      slope = (above->mean_Pa - below->mean_Pa) /
-              (above->normal_cohesion_Pa - below->normal_cohesion_Pa);
-    else if (below || above) {
-      const BrazilianEvaluation* o = below ? below : above;
-      slope = (me.mean_Pa - o->mean_Pa) / (root - o->normal_cohesion_Pa);
-    }
-    if (!(slope > 0)) slope = me.mean_Pa / root;  // noise made the secant useless
+    double slope = brazilian_slope_through_origin(res.history);
+    if (!(slope > 0)) slope = me.mean_Pa / root;  // cannot happen with σ_t > 0; kept as a guard
     res.slope_dsigma_t_dsigma_c = slope;
-    // The packings are the same at every σ_c (common random numbers), so σ_t(σ_c) of the N
-    // specimens is smooth and its root exact to the tolerance; what is uncertain is the mean
-    // over all packings: its standard error std/sqrt(N), carried to σ_c by the local slope.
+    // The packings are the same at every σ_c (common random numbers), so the root of σ_t(σ_c)
+    // of these N specimens is found to the tolerance; what is uncertain is the mean over all
+    // packings: its standard error std/sqrt(N), carried to σ_c by the fitted slope.
     res.standard_error_Pa = res.simulated_std_Pa / std::sqrt(static_cast<double>(c.specimens));
     res.normal_cohesion_uncertainty_Pa = res.standard_error_Pa / slope;
     res.normal_cohesion_tolerance_Pa = tol_Pa / slope;

@@ -133,10 +133,16 @@ struct BrazilianEvaluation {  ///< the N specimens at one σ_c
   std::vector<BrazilianResult> specimens;
 };
 
+/// dσ_t/dσ_c from the evaluations of a calibration: the least-squares slope b of σ_t = b·σ_c
+/// through the origin over every evaluation (mean σ_t of the N specimens against σ_c),
+/// b = Σ σ_c·σ_t / Σ σ_c² (why through the origin: brazilian.cpp). Empty HISTORY throws
+/// std::invalid_argument.
+double brazilian_slope_through_origin(const std::vector<BrazilianEvaluation>& history);
+
 struct BrazilianCalibrationResult {
   double target_tensile_strength_Pa = 0;
   double normal_cohesion_Pa = 0, shear_cohesion_Pa = 0;
-  /// std(σ_t)/sqrt(N) propagated through the local slope dσ_t/dσ_c.
+  /// std(σ_t)/sqrt(N) propagated through the slope dσ_t/dσ_c (brazilian_slope_through_origin).
   double normal_cohesion_uncertainty_Pa = 0;
   /// The root finder's own error in σ_c: tolerance_rel·target / slope (what Brent may leave);
   /// below normal_cohesion_uncertainty_Pa, or tolerance_above_uncertainty is set (and warned).
@@ -144,7 +150,7 @@ struct BrazilianCalibrationResult {
   bool tolerance_above_uncertainty = false;
   double standard_error_Pa = 0;  ///< std(σ_t)/sqrt(N) at the root
   double simulated_tensile_strength_Pa = 0, simulated_std_Pa = 0;
-  double slope_dsigma_t_dsigma_c = 0;
+  double slope_dsigma_t_dsigma_c = 0;  ///< brazilian_slope_through_origin of history
   int iterations = 0;   ///< Brent iterations
   int evaluations = 0;  ///< σ_c values simulated (N specimens each)
   std::array<double, 2> bracket_Pa{0, 0};

@@ -1,12 +1,16 @@
 // Brazilian test (MODEL.md §1.10) on lattice discs written here: the elastic slope of a simple
 // cubic disc against the series stiffness of its loaded sphere columns, σ_t increasing with σ_c,
-// bit-identical reruns, and the Brent calibration reaching its target.
+// bit-identical reruns, the Brent calibration reaching its target, the slope dσ_t/dσ_c fitted
+// through the origin on hand cases, and the flattened disc's cut.
 #include <catch2/catch.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
 #include "dem/brazilian.hpp"
@@ -167,6 +171,17 @@ TEST_CASE("brazilian: Brent calibration reaches the target; a bad bracket is an 
         c.tolerance_rel * c.target_tensile_strength_Pa);
   CHECK(r.shear_cohesion_Pa == Approx(0.5 * r.normal_cohesion_Pa));
   CHECK(r.slope_dsigma_t_dsigma_c > 0);
+  // The fitted slope Σxy/Σx² is a weighted mean (weights σ_c² > 0) of the ratios σ_t/σ_c of the
+  // evaluations, so it lies between their extremes (1e-12 relative: rounding of the sums).
+  double ratio_min = 1e300, ratio_max = 0;
+  for (const auto& e : r.history) {
+    ratio_min = std::min(ratio_min, e.mean_Pa / e.normal_cohesion_Pa);
+    ratio_max = std::max(ratio_max, e.mean_Pa / e.normal_cohesion_Pa);
+  }
+  CHECK(r.slope_dsigma_t_dsigma_c >= ratio_min * (1 - 1e-12));
+  CHECK(r.slope_dsigma_t_dsigma_c <= ratio_max * (1 + 1e-12));
+  CHECK(r.normal_cohesion_uncertainty_Pa ==
+        Approx(r.standard_error_Pa / r.slope_dsigma_t_dsigma_c).epsilon(1e-12));
   CHECK(r.quasi_static_ok);
   CHECK(r.material.normal_cohesion_Pa == r.normal_cohesion_Pa);
 
@@ -240,3 +255,46 @@ TEST_CASE("brazilian: each specimen is cut from its own seeded packing; same see
   CHECK(b.evaluations == a.evaluations);
   std::filesystem::remove_all(cache);
 }
+
+namespace {
+std::vector<BrazilianEvaluation> evaluations(const std::vector<std::array<double, 2>>& xy) {
+  std::vector<BrazilianEvaluation> h;
+  for (const auto& [x, y] : xy) {
+    BrazilianEvaluation e;
+    e.normal_cohesion_Pa = x;
+    e.mean_Pa = y;
+    h.push_back(e);
+  }
+  return h;
+}
+}  // namespace
+
+TEST_CASE("brazilian: slope dsigma_t/dsigma_c, least squares through the origin", "[brazilian]") {
+  // Hand case: σ_c = 1, 2, 3 MPa, σ_t = 2.1, 3.9, 6.2 MPa. Σxy = 2.1 + 7.8 + 18.6 = 28.5 and
+  // Σx² = 14 (MPa²), b = 28.5/14 = 2.0357142857...; 1e-12: rounding of three products.
+  CHECK(brazilian_slope_through_origin(evaluations({{1e6, 2.1e6}, {2e6, 3.9e6}, {3e6, 6.2e6}})) ==
+        Approx(28.5 / 14).epsilon(1e-12));
+  // Exactly proportional points give their ratio.
+  CHECK(brazilian_slope_through_origin(evaluations({{7e6, 1.4e6}, {8e6, 1.6e6}})) ==
+        Approx(0.2).epsilon(1e-12));
+
+  // A stepped σ_t(σ_c) like that of discrete breakage: σ_t = b·σ_c·(1 + ε), the step ε jumping
+  // from −4 % to +4 % between two evaluations 0.5 % apart in σ_c, as a Brent search places
+  // them near the root. The fit is a weighted mean of b·(1 + ε_i), so |b_fit/b − 1| <= 4 %
+  // whatever the weights; the secant of the two nearest points (what the calibration used
+  // before) is b·(1.04·1.005 − 0.96)/0.005 ≈ 17·b.
+  const double b = 0.25;
+  const auto h = evaluations({{6.0e6, b * 6.0e6 * 0.96},
+                              {7.0e6, b * 7.0e6 * 0.96},
+                              {7.2e6, b * 7.2e6 * 0.96},
+                              {7.236e6, b * 7.236e6 * 1.04},
+                              {8.0e6, b * 8.0e6 * 1.04}});
+  const double fit = brazilian_slope_through_origin(h);
+  CHECK(std::abs(fit / b - 1) <= 0.04);
+  const double secant =
+      (h[3].mean_Pa - h[2].mean_Pa) / (h[3].normal_cohesion_Pa - h[2].normal_cohesion_Pa);
+  CHECK(secant / b > 10);  // the failure the fit replaces
+
+  CHECK_THROWS_AS(brazilian_slope_through_origin({}), std::invalid_argument);
+}
+
