@@ -152,9 +152,8 @@ int main(int argc, char** argv) {
       const double nn = specimens;
       const double mean = sum / nn;
       const double sd = nn > 1 ? std::sqrt(std::max(0.0, (sum2 - nn * mean * mean) / (nn - 1))) : 0;
-      std::printf("%6d %8.0f %11.3g %9.0f %15.3g %11.3g %10.4g %10.3g\n", n, spheres / nn,
-                  cpu / nn, steps / nn, 1e6 * cpu / sphere_steps, crop / nn, mean * 1e-6,
-                  sd * 1e-6);
+      std::printf("%6d %8.0f %11.3g %9.0f %15.3g %11.3g %10.4g %10.3g\n", n, spheres / nn, cpu / nn,
+                  steps / nn, 1e6 * cpu / sphere_steps, crop / nn, mean * 1e-6, sd * 1e-6);
       xs.push_back(n);
       cpu_spec.push_back(cpu / nn);
       if (n <= calibrate_upto) {
@@ -192,8 +191,10 @@ int main(int argc, char** argv) {
       // The specimens of a calibration run at σ_c near the calibrated value, not at the starting
       // one: the peak closure, hence the steps, grow about in proportion to σ_c.
       const double ratio = cal_ratio_sum / calibrations;
-      std::printf("# measured calibrations took %.3g x that estimate (specimens at the calibrated "
-                  "sigma_c run longer); corrected:", ratio);
+      std::printf(
+          "# measured calibrations took %.3g x that estimate (specimens at the calibrated "
+          "sigma_c run longer); corrected:",
+          ratio);
       for (std::size_t i = 0; i < xs.size(); ++i)
         std::printf(" n=%.0f: %.3g s;", xs[i], ratio * est[i]);
       std::printf("\n");

@@ -68,6 +68,10 @@ void validate_spec(const BrazilianSpec& s) {
       s.stop_force_fraction, "in (0, 1)");
   req(s.max_closure_rel > 0 && s.max_closure_rel <= 0.5, "brazilian.max_closure_rel",
       s.max_closure_rel, "in (0, 0.5]");
+  req(s.stop_min_closure_rel >= 0 && s.stop_min_closure_rel < s.max_closure_rel,
+      "brazilian.stop_min_closure_rel", s.stop_min_closure_rel, "in [0, max_closure_rel)");
+  req(s.flat_loading_angle_deg >= 0 && s.flat_loading_angle_deg <= 60,
+      "brazilian.flat_loading_angle_deg", s.flat_loading_angle_deg, "an angle in [0, 60] degrees");
 }
 
 SnapshotFrame frame_of(const Simulation& sim) {
@@ -154,6 +158,18 @@ Packing brazilian_disc(const BrazilianSpec& spec) {
                                        spec.source_spheres);
     disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
   }
+  if (spec.flat_loading_angle_deg > 0) {  // flattened disc: two caps cut off (idempotent)
+    const double alpha = 0.5 * spec.flat_loading_angle_deg * std::numbers::pi / 180;
+    const double y_flat = 0.5 * spec.diameter_m * std::cos(alpha);
+    Packing flat;
+    flat.box_m = disc.box_m;
+    for (std::size_t i = 0; i < disc.size(); ++i)
+      if (std::abs(disc.center_m[i][1]) <= y_flat) {
+        flat.center_m.push_back(disc.center_m[i]);
+        flat.radius_m.push_back(disc.radius_m[i]);
+      }
+    disc = std::move(flat);
+  }
   // Loose spheres of the crop carry no load and would only ring against the platens.
   disc = largest_bonded_component(disc, spec.material.interaction_ratio);
   if (disc.size() < 4)
@@ -239,7 +255,9 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
     if (!sim.broken_bond_events().empty() && f < spec.stop_force_fraction * r.peak_force_N) {
       dropped_after_peak = true;
       if (drop_closure < 0) drop_closure = closure;
-      if (closure - drop_closure >= spec.stop_force_fraction * r.closure_at_peak_m) break;
+      if (closure - drop_closure >= std::max(spec.stop_force_fraction * r.closure_at_peak_m,
+                                             spec.stop_min_closure_rel * spec.diameter_m))
+        break;
     } else {
       drop_closure = -1;
     }
@@ -634,6 +652,8 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
       << "  \"sphere_radius_um\": " << format_number(c.specimen.sphere_radius_m * 1e6) << ",\n"
       << "  \"spheres_per_specimen\": " << spheres << ",\n"
       << "  \"platen_speed_m_s\": " << format_number(c.specimen.platen_speed_m_s) << ",\n"
+      << "  \"stop_min_closure_rel\": " << format_number(c.specimen.stop_min_closure_rel) << ",\n"
+      << "  \"flat_loading_angle_deg\": " << format_number(c.specimen.flat_loading_angle_deg) << ",\n"
       << "  \"quasi_static_check\": " << (c.quasi_static_check ? "true" : "false") << ",\n"
       << "  \"quasi_static_change_rel\": " << format_number(res.quasi_static_change_rel) << ",\n"
       << "  \"quasi_static_tolerance\": " << format_number(c.quasi_static_tolerance) << ",\n"

@@ -41,8 +41,16 @@ struct BrazilianSpec {
   /// platens closed by a further F·(closure at the peak) (a local failure under a platen
   /// reloads within that; a split disc does not).
   double stop_force_fraction = 0.5;
+  /// ... and at least by this fraction of D (0, the default: no minimum). A specimen whose first
+  /// peak comes while one sphere touches a platen (closure ~0.03 % of D) otherwise stops after
+  /// a closure too short for the platen to reach the next spheres.
+  double stop_min_closure_rel = 0;
   /// Safety limit: stop when the platens have closed by this fraction of D.
   double max_closure_rel = 0.01;
+  /// Loading angle 2α of a flattened Brazilian disc (Wang et al. 2004, IJRMMS 41:245): spheres
+  /// whose centre lies beyond |y| = (D/2)·cos α are removed, which leaves two flat faces of width
+  /// D·sin α under the platens. 0 (default): the round disc. σ_t stays 2·F_max/(π·D·t).
+  double flat_loading_angle_deg = 0;
   std::uint64_t packing_seed = 1;      ///< seed of the source packing
   /// Spheres of the generated source packing (tests use small ones; it is tiled to fit the disc).
   std::size_t source_spheres = source_packing_spheres;

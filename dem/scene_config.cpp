@@ -222,6 +222,8 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
                     "seed",
                     "stop_force_fraction",
                     "max_closure_rel",
+                    "flat_loading_angle_deg",
+                    "stop_min_closure_rel",
                     "max_iterations",
                     "packing_cache_dir",
                     "disc_file"});
@@ -305,6 +307,14 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
   s.max_closure_rel = b.get_double_or("max_closure_rel", s.max_closure_rel);
   if (!(s.max_closure_rel > 0 && s.max_closure_rel <= 0.5))
     b.fail("max_closure_rel", format_number(s.max_closure_rel), "a fraction of D in (0, 0.5]");
+  s.stop_min_closure_rel = b.get_double_or("stop_min_closure_rel", s.stop_min_closure_rel);
+  if (!(s.stop_min_closure_rel >= 0 && s.stop_min_closure_rel < s.max_closure_rel))
+    b.fail("stop_min_closure_rel", format_number(s.stop_min_closure_rel),
+           "a fraction of D in [0, max_closure_rel)");
+  s.flat_loading_angle_deg = b.get_double_or("flat_loading_angle_deg", s.flat_loading_angle_deg);
+  if (!(s.flat_loading_angle_deg >= 0 && s.flat_loading_angle_deg <= 60))
+    b.fail("flat_loading_angle_deg", format_number(s.flat_loading_angle_deg),
+           "an angle 2*alpha in [0, 60] degrees (0: the round disc)");
   if (auto n = b.optional_int("max_iterations")) {
     if (*n < 1 || *n > 200) b.fail("max_iterations", std::to_string(*n), "an integer in [1, 200]");
     c.max_iterations = static_cast<int>(*n);

@@ -298,3 +298,50 @@ TEST_CASE("brazilian: slope dsigma_t/dsigma_c, least squares through the origin"
   CHECK_THROWS_AS(brazilian_slope_through_origin({}), std::invalid_argument);
 }
 
+TEST_CASE("brazilian: a flattened disc loses its two caps beyond (D/2) cos(alpha)", "[brazilian]") {
+  // FCC lattice disc, 12 spheres across (D = 24 R), flattened at 2α = 40°: the cut is at
+  // |y| = 12 R·cos 20° = 11.28 R. The lattice layers normal to y are a/2 = sqrt(2)·R = 1.414 R
+  // apart (y = 0, ±1.41, ..., ±11.31 R): the outermost layers (11.31 R) are cut, the next
+  // (9.90 R) become the faces.
+  BrazilianSpec s = base_spec();
+  s.diameter_m = 24 * s.sphere_radius_m;
+  s.thickness_m = 6 * s.sphere_radius_m;
+  s.disc_file = lattice_disc_csv("brazilian_flat", s.diameter_m, s.thickness_m, s.sphere_radius_m,
+                                 true);
+  const Packing round = brazilian_disc(s);
+  s.flat_loading_angle_deg = 40;
+  const double R = s.sphere_radius_m;
+  const Packing flat = brazilian_disc(s);
+  double ymax_round = 0, ymax_flat = 0;
+  for (const auto& c : round.center_m) ymax_round = std::max(ymax_round, std::abs(c[1]));
+  for (const auto& c : flat.center_m) ymax_flat = std::max(ymax_flat, std::abs(c[1]));
+  // 1e-9 R: rounding of the lattice coordinates.
+  CHECK(ymax_round == Approx(8 * std::sqrt(2.0) * R).margin(1e-9 * R));
+  CHECK(ymax_flat == Approx(7 * std::sqrt(2.0) * R).margin(1e-9 * R));
+  // Nothing else is cut: the flattened disc is the round one less its spheres beyond the cut.
+  std::size_t inside = 0;
+  for (const auto& c : round.center_m) inside += std::abs(c[1]) <= 12 * R * std::cos(M_PI / 9);
+  CHECK(inside < round.size());
+  CHECK(flat.size() == inside);
+  // Bad input: an angle outside [0, 60] degrees.
+  s.flat_loading_angle_deg = 70;
+  CHECK_THROWS_AS(brazilian_disc(s), pulvis::InputError);
+}
+
+TEST_CASE("brazilian: stop_min_closure_rel holds the test for that closure after the drop",
+          "[brazilian]") {
+  // Default rule on the FCC disc, then the same disc with a least sustained closure of 1 % of D:
+  // the test may only stop once the platens closed by 1 % of D after the force fell below half
+  // the peak, which comes after the peak, so the final closure is at least closure at the peak
+  // + 1 % of D (the record's blocks add no slack: the check runs at every block end).
+  BrazilianSpec s = fcc_disc_spec("brazilian_stop_min");
+  const BrazilianResult a = run_brazilian(s);
+  REQUIRE(!a.reached_limit);
+  s.stop_min_closure_rel = 0.01;
+  const BrazilianResult b = run_brazilian(s);
+  REQUIRE(!b.reached_limit);
+  CHECK(b.closure_m.back() >= b.closure_at_peak_m + 0.01 * s.diameter_m);
+  CHECK(b.closure_m.back() > a.closure_m.back());
+  s.stop_min_closure_rel = s.max_closure_rel;  // must be below the closure limit
+  CHECK_THROWS_AS(run_brazilian(s), pulvis::InputError);
+}

@@ -169,6 +169,14 @@ TEST_CASE("brazilian config: coal file, presets and bad input", "[scene_config][
   CHECK(d.specimen.diameter_m == Approx(2e-3));
   CHECK(d.specimen.thickness_m == Approx(0.8e-3));
   CHECK(d.specimens == 4);
+  CHECK(c.specimen.flat_loading_angle_deg == 0);  // off by default: the round disc
+  CHECK(read_brazilian_config(parse_toml(base + "[brazilian]\nflat_loading_angle_deg = 20\n", "c"))
+            .specimen.flat_loading_angle_deg == 20);
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nflat_loading_angle_deg = 90\n"),
+             Catch::Matchers::Contains("brazilian.flat_loading_angle_deg"));
+  CHECK(c.specimen.stop_min_closure_rel == 0);  // off by default
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nstop_min_closure_rel = 0.02\n"),
+             Catch::Matchers::Contains("brazilian.stop_min_closure_rel"));  // >= max_closure_rel
 }
 
 TEST_CASE("splitting tensile strength: sigma_t = 2F/(pi D t) on a hand case", "[brazilian]") {
