@@ -68,6 +68,10 @@ void validate_spec(const BrazilianSpec& s) {
       s.stop_force_fraction, "in (0, 1)");
   req(s.max_closure_rel > 0 && s.max_closure_rel <= 0.5, "brazilian.max_closure_rel",
       s.max_closure_rel, "in (0, 0.5]");
+  req(s.stop_min_closure_rel >= 0 && s.stop_min_closure_rel < s.max_closure_rel,
+      "brazilian.stop_min_closure_rel", s.stop_min_closure_rel, "in [0, max_closure_rel)");
+  req(s.flat_loading_angle_deg >= 0 && s.flat_loading_angle_deg <= 60,
+      "brazilian.flat_loading_angle_deg", s.flat_loading_angle_deg, "an angle in [0, 60] degrees");
 }
 
 SnapshotFrame frame_of(const Simulation& sim) {
@@ -154,6 +158,18 @@ Packing brazilian_disc(const BrazilianSpec& spec) {
                                        spec.source_spheres);
     disc = crop_disc(src, spec.diameter_m, spec.thickness_m, spec.orientation_seed);
   }
+  if (spec.flat_loading_angle_deg > 0) {  // flattened disc: two caps cut off (idempotent)
+    const double alpha = 0.5 * spec.flat_loading_angle_deg * std::numbers::pi / 180;
+    const double y_flat = 0.5 * spec.diameter_m * std::cos(alpha);
+    Packing flat;
+    flat.box_m = disc.box_m;
+    for (std::size_t i = 0; i < disc.size(); ++i)
+      if (std::abs(disc.center_m[i][1]) <= y_flat) {
+        flat.center_m.push_back(disc.center_m[i]);
+        flat.radius_m.push_back(disc.radius_m[i]);
+      }
+    disc = std::move(flat);
+  }
   // Loose spheres of the crop carry no load and would only ring against the platens.
   disc = spatially_ordered(largest_bonded_component(disc, spec.material.interaction_ratio));
   if (disc.size() < 4)
@@ -239,7 +255,9 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
     if (!sim.broken_bond_events().empty() && f < spec.stop_force_fraction * r.peak_force_N) {
       dropped_after_peak = true;
       if (drop_closure < 0) drop_closure = closure;
-      if (closure - drop_closure >= spec.stop_force_fraction * r.closure_at_peak_m) break;
+      if (closure - drop_closure >= std::max(spec.stop_force_fraction * r.closure_at_peak_m,
+                                             spec.stop_min_closure_rel * spec.diameter_m))
+        break;
     } else {
       drop_closure = -1;
     }
@@ -287,6 +305,27 @@ void write_brazilian_snapshots(const BrazilianResult& r, const std::string& dir,
           o << c.i << ',' << c.j << ',' << c.time_s << ',' << mode_name(c.mode) << ','
             << c.midpoint_m[0] << ',' << c.midpoint_m[1] << ',' << c.midpoint_m[2] << '\n';
       });
+}
+
+double brazilian_slope_through_origin(const std::vector<BrazilianEvaluation>& history) {
+  // With τ_c/σ_c fixed, every strength of the bond law (tension σ_c·A, Mohr-Coulomb τ_c·A +
+  // σ·tan φ·A, the moment limits) and every spring (linear, strength-independent) make the
+  // quasi-static disc positively homogeneous of degree 1: scaling σ_c by λ scales every force,
+  // displacement and hence F_max by λ, so σ_t = b·σ_c with no intercept (Cundall damping, the
+  // relative stop rule and the linear contact springs scale the same way). What breaks the
+  // scaling is the fixed platen speed: at a larger σ_c the peak comes later, after more steps,
+  // at a relatively slower loading, and the small dynamic differences decide which of several
+  // nearly critical bonds breaks first. That puts steps and a slight curvature on the line, not
+  // an offset. Hence the fit through the origin: one parameter, its lever arm is σ_c itself (not
+  // the narrow spread of the evaluated σ_c, which makes a free-intercept slope as jumpy as a
+  // secant), b = Σ σ_c·σ_t / Σ σ_c², the ordinary least squares of σ_t = b·σ_c.
+  double sxy = 0, sxx = 0;
+  for (const auto& e : history) {
+    sxy += e.normal_cohesion_Pa * e.mean_Pa;
+    sxx += e.normal_cohesion_Pa * e.normal_cohesion_Pa;
+  }
+  if (!(sxx > 0)) throw std::invalid_argument("brazilian_slope_through_origin: no evaluation");
+  return sxy / sxx;
 }
 
 namespace {
@@ -514,33 +553,17 @@ BrazilianCalibrationResult calibrate_brazilian(const BrazilianCalibrationSpec& c
   res.shear_cohesion_Pa = c.shear_to_normal_cohesion * root;
   res.simulated_tensile_strength_Pa = res.final_evaluation.mean_Pa;
   res.simulated_std_Pa = res.final_evaluation.std_Pa;
-  // Local slope: the secant through the evaluations nearest the root on either side (or the
-  // nearest one, with the proportional fallback σ_t/σ_c).
+  // Slope dσ_t/dσ_c: the proportional least-squares fit over every evaluation of the search
+  // (brazilian_slope_through_origin), not a secant of neighbouring evaluations: σ_t(σ_c) steps
+  // where a bond breaks earlier or later, and a secant across a step is anything.
   {
-    const BrazilianEvaluation* below = nullptr;
-    const BrazilianEvaluation* above = nullptr;
-    for (const auto& e : res.history) {
-      if (e.normal_cohesion_Pa < root &&
-          (!below || e.normal_cohesion_Pa > below->normal_cohesion_Pa))
-        below = &e;
-      if (e.normal_cohesion_Pa > root &&
-          (!above || e.normal_cohesion_Pa < above->normal_cohesion_Pa))
-        above = &e;
-    }
     const BrazilianEvaluation& me = res.final_evaluation;
-    double slope = me.mean_Pa / root;
-    if (below && above)
-      slope = (above->mean_Pa - below->mean_Pa) /
-              (above->normal_cohesion_Pa - below->normal_cohesion_Pa);
-    else if (below || above) {
-      const BrazilianEvaluation* o = below ? below : above;
-      slope = (me.mean_Pa - o->mean_Pa) / (root - o->normal_cohesion_Pa);
-    }
-    if (!(slope > 0)) slope = me.mean_Pa / root;  // noise made the secant useless
+    double slope = brazilian_slope_through_origin(res.history);
+    if (!(slope > 0)) slope = me.mean_Pa / root;  // cannot happen with σ_t > 0; kept as a guard
     res.slope_dsigma_t_dsigma_c = slope;
-    // The packings are the same at every σ_c (common random numbers), so σ_t(σ_c) of the N
-    // specimens is smooth and its root exact to the tolerance; what is uncertain is the mean
-    // over all packings: its standard error std/sqrt(N), carried to σ_c by the local slope.
+    // The packings are the same at every σ_c (common random numbers), so the root of σ_t(σ_c)
+    // of these N specimens is found to the tolerance; what is uncertain is the mean over all
+    // packings: its standard error std/sqrt(N), carried to σ_c by the fitted slope.
     res.standard_error_Pa = res.simulated_std_Pa / std::sqrt(static_cast<double>(c.specimens));
     res.normal_cohesion_uncertainty_Pa = res.standard_error_Pa / slope;
     res.normal_cohesion_tolerance_Pa = tol_Pa / slope;
@@ -629,6 +652,8 @@ void write_calibration_outputs(const BrazilianCalibrationSpec& c,
       << "  \"sphere_radius_um\": " << format_number(c.specimen.sphere_radius_m * 1e6) << ",\n"
       << "  \"spheres_per_specimen\": " << spheres << ",\n"
       << "  \"platen_speed_m_s\": " << format_number(c.specimen.platen_speed_m_s) << ",\n"
+      << "  \"stop_min_closure_rel\": " << format_number(c.specimen.stop_min_closure_rel) << ",\n"
+      << "  \"flat_loading_angle_deg\": " << format_number(c.specimen.flat_loading_angle_deg) << ",\n"
       << "  \"quasi_static_check\": " << (c.quasi_static_check ? "true" : "false") << ",\n"
       << "  \"quasi_static_change_rel\": " << format_number(res.quasi_static_change_rel) << ",\n"
       << "  \"quasi_static_tolerance\": " << format_number(c.quasi_static_tolerance) << ",\n"

@@ -41,8 +41,16 @@ struct BrazilianSpec {
   /// platens closed by a further F·(closure at the peak) (a local failure under a platen
   /// reloads within that; a split disc does not).
   double stop_force_fraction = 0.5;
+  /// ... and at least by this fraction of D (0, the default: no minimum). A specimen whose first
+  /// peak comes while one sphere touches a platen (closure ~0.03 % of D) otherwise stops after
+  /// a closure too short for the platen to reach the next spheres.
+  double stop_min_closure_rel = 0;
   /// Safety limit: stop when the platens have closed by this fraction of D.
   double max_closure_rel = 0.01;
+  /// Loading angle 2α of a flattened Brazilian disc (Wang et al. 2004, IJRMMS 41:245): spheres
+  /// whose centre lies beyond |y| = (D/2)·cos α are removed, which leaves two flat faces of width
+  /// D·sin α under the platens. 0 (default): the round disc. σ_t stays 2·F_max/(π·D·t).
+  double flat_loading_angle_deg = 0;
   std::uint64_t packing_seed = 1;      ///< seed of the source packing
   /// Spheres of the generated source packing (tests use small ones; it is tiled to fit the disc).
   std::size_t source_spheres = source_packing_spheres;
@@ -133,10 +141,16 @@ struct BrazilianEvaluation {  ///< the N specimens at one σ_c
   std::vector<BrazilianResult> specimens;
 };
 
+/// dσ_t/dσ_c from the evaluations of a calibration: the least-squares slope b of σ_t = b·σ_c
+/// through the origin over every evaluation (mean σ_t of the N specimens against σ_c),
+/// b = Σ σ_c·σ_t / Σ σ_c² (why through the origin: brazilian.cpp). Empty HISTORY throws
+/// std::invalid_argument.
+double brazilian_slope_through_origin(const std::vector<BrazilianEvaluation>& history);
+
 struct BrazilianCalibrationResult {
   double target_tensile_strength_Pa = 0;
   double normal_cohesion_Pa = 0, shear_cohesion_Pa = 0;
-  /// std(σ_t)/sqrt(N) propagated through the local slope dσ_t/dσ_c.
+  /// std(σ_t)/sqrt(N) propagated through the slope dσ_t/dσ_c (brazilian_slope_through_origin).
   double normal_cohesion_uncertainty_Pa = 0;
   /// The root finder's own error in σ_c: tolerance_rel·target / slope (what Brent may leave);
   /// below normal_cohesion_uncertainty_Pa, or tolerance_above_uncertainty is set (and warned).
@@ -144,7 +158,7 @@ struct BrazilianCalibrationResult {
   bool tolerance_above_uncertainty = false;
   double standard_error_Pa = 0;  ///< std(σ_t)/sqrt(N) at the root
   double simulated_tensile_strength_Pa = 0, simulated_std_Pa = 0;
-  double slope_dsigma_t_dsigma_c = 0;
+  double slope_dsigma_t_dsigma_c = 0;  ///< brazilian_slope_through_origin of history
   int iterations = 0;   ///< Brent iterations
   int evaluations = 0;  ///< σ_c values simulated (N specimens each)
   std::array<double, 2> bracket_Pa{0, 0};

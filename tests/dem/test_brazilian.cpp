@@ -1,12 +1,16 @@
 // Brazilian test (MODEL.md §1.10) on lattice discs written here: the elastic slope of a simple
 // cubic disc against the series stiffness of its loaded sphere columns, σ_t increasing with σ_c,
-// bit-identical reruns, and the Brent calibration reaching its target.
+// bit-identical reruns, the Brent calibration reaching its target, the slope dσ_t/dσ_c fitted
+// through the origin on hand cases, and the flattened disc's cut.
 #include <catch2/catch.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
 #include "dem/brazilian.hpp"
@@ -167,6 +171,17 @@ TEST_CASE("brazilian: Brent calibration reaches the target; a bad bracket is an 
         c.tolerance_rel * c.target_tensile_strength_Pa);
   CHECK(r.shear_cohesion_Pa == Approx(0.5 * r.normal_cohesion_Pa));
   CHECK(r.slope_dsigma_t_dsigma_c > 0);
+  // The fitted slope Σxy/Σx² is a weighted mean (weights σ_c² > 0) of the ratios σ_t/σ_c of the
+  // evaluations, so it lies between their extremes (1e-12 relative: rounding of the sums).
+  double ratio_min = 1e300, ratio_max = 0;
+  for (const auto& e : r.history) {
+    ratio_min = std::min(ratio_min, e.mean_Pa / e.normal_cohesion_Pa);
+    ratio_max = std::max(ratio_max, e.mean_Pa / e.normal_cohesion_Pa);
+  }
+  CHECK(r.slope_dsigma_t_dsigma_c >= ratio_min * (1 - 1e-12));
+  CHECK(r.slope_dsigma_t_dsigma_c <= ratio_max * (1 + 1e-12));
+  CHECK(r.normal_cohesion_uncertainty_Pa ==
+        Approx(r.standard_error_Pa / r.slope_dsigma_t_dsigma_c).epsilon(1e-12));
   CHECK(r.quasi_static_ok);
   CHECK(r.material.normal_cohesion_Pa == r.normal_cohesion_Pa);
 
@@ -239,4 +254,94 @@ TEST_CASE("brazilian: each specimen is cut from its own seeded packing; same see
   CHECK(b.simulated_std_Pa == a.simulated_std_Pa);
   CHECK(b.evaluations == a.evaluations);
   std::filesystem::remove_all(cache);
+}
+
+namespace {
+std::vector<BrazilianEvaluation> evaluations(const std::vector<std::array<double, 2>>& xy) {
+  std::vector<BrazilianEvaluation> h;
+  for (const auto& [x, y] : xy) {
+    BrazilianEvaluation e;
+    e.normal_cohesion_Pa = x;
+    e.mean_Pa = y;
+    h.push_back(e);
+  }
+  return h;
+}
+}  // namespace
+
+TEST_CASE("brazilian: slope dsigma_t/dsigma_c, least squares through the origin", "[brazilian]") {
+  // Hand case: σ_c = 1, 2, 3 MPa, σ_t = 2.1, 3.9, 6.2 MPa. Σxy = 2.1 + 7.8 + 18.6 = 28.5 and
+  // Σx² = 14 (MPa²), b = 28.5/14 = 2.0357142857...; 1e-12: rounding of three products.
+  CHECK(brazilian_slope_through_origin(evaluations({{1e6, 2.1e6}, {2e6, 3.9e6}, {3e6, 6.2e6}})) ==
+        Approx(28.5 / 14).epsilon(1e-12));
+  // Exactly proportional points give their ratio.
+  CHECK(brazilian_slope_through_origin(evaluations({{7e6, 1.4e6}, {8e6, 1.6e6}})) ==
+        Approx(0.2).epsilon(1e-12));
+
+  // A stepped σ_t(σ_c) like that of discrete breakage: σ_t = b·σ_c·(1 + ε), the step ε jumping
+  // from −4 % to +4 % between two evaluations 0.5 % apart in σ_c, as a Brent search places
+  // them near the root. The fit is a weighted mean of b·(1 + ε_i), so |b_fit/b − 1| <= 4 %
+  // whatever the weights; the secant of the two nearest points (what the calibration used
+  // before) is b·(1.04·1.005 − 0.96)/0.005 ≈ 17·b.
+  const double b = 0.25;
+  const auto h = evaluations({{6.0e6, b * 6.0e6 * 0.96},
+                              {7.0e6, b * 7.0e6 * 0.96},
+                              {7.2e6, b * 7.2e6 * 0.96},
+                              {7.236e6, b * 7.236e6 * 1.04},
+                              {8.0e6, b * 8.0e6 * 1.04}});
+  const double fit = brazilian_slope_through_origin(h);
+  CHECK(std::abs(fit / b - 1) <= 0.04);
+  const double secant =
+      (h[3].mean_Pa - h[2].mean_Pa) / (h[3].normal_cohesion_Pa - h[2].normal_cohesion_Pa);
+  CHECK(secant / b > 10);  // the failure the fit replaces
+
+  CHECK_THROWS_AS(brazilian_slope_through_origin({}), std::invalid_argument);
+}
+
+TEST_CASE("brazilian: a flattened disc loses its two caps beyond (D/2) cos(alpha)", "[brazilian]") {
+  // FCC lattice disc, 12 spheres across (D = 24 R), flattened at 2α = 40°: the cut is at
+  // |y| = 12 R·cos 20° = 11.28 R. The lattice layers normal to y are a/2 = sqrt(2)·R = 1.414 R
+  // apart (y = 0, ±1.41, ..., ±11.31 R): the outermost layers (11.31 R) are cut, the next
+  // (9.90 R) become the faces.
+  BrazilianSpec s = base_spec();
+  s.diameter_m = 24 * s.sphere_radius_m;
+  s.thickness_m = 6 * s.sphere_radius_m;
+  s.disc_file = lattice_disc_csv("brazilian_flat", s.diameter_m, s.thickness_m, s.sphere_radius_m,
+                                 true);
+  const Packing round = brazilian_disc(s);
+  s.flat_loading_angle_deg = 40;
+  const double R = s.sphere_radius_m;
+  const Packing flat = brazilian_disc(s);
+  double ymax_round = 0, ymax_flat = 0;
+  for (const auto& c : round.center_m) ymax_round = std::max(ymax_round, std::abs(c[1]));
+  for (const auto& c : flat.center_m) ymax_flat = std::max(ymax_flat, std::abs(c[1]));
+  // 1e-9 R: rounding of the lattice coordinates.
+  CHECK(ymax_round == Approx(8 * std::sqrt(2.0) * R).margin(1e-9 * R));
+  CHECK(ymax_flat == Approx(7 * std::sqrt(2.0) * R).margin(1e-9 * R));
+  // Nothing else is cut: the flattened disc is the round one less its spheres beyond the cut.
+  std::size_t inside = 0;
+  for (const auto& c : round.center_m) inside += std::abs(c[1]) <= 12 * R * std::cos(M_PI / 9);
+  CHECK(inside < round.size());
+  CHECK(flat.size() == inside);
+  // Bad input: an angle outside [0, 60] degrees.
+  s.flat_loading_angle_deg = 70;
+  CHECK_THROWS_AS(brazilian_disc(s), pulvis::InputError);
+}
+
+TEST_CASE("brazilian: stop_min_closure_rel holds the test for that closure after the drop",
+          "[brazilian]") {
+  // Default rule on the FCC disc, then the same disc with a least sustained closure of 1 % of D:
+  // the test may only stop once the platens closed by 1 % of D after the force fell below half
+  // the peak, which comes after the peak, so the final closure is at least closure at the peak
+  // + 1 % of D (the record's blocks add no slack: the check runs at every block end).
+  BrazilianSpec s = fcc_disc_spec("brazilian_stop_min");
+  const BrazilianResult a = run_brazilian(s);
+  REQUIRE(!a.reached_limit);
+  s.stop_min_closure_rel = 0.01;
+  const BrazilianResult b = run_brazilian(s);
+  REQUIRE(!b.reached_limit);
+  CHECK(b.closure_m.back() >= b.closure_at_peak_m + 0.01 * s.diameter_m);
+  CHECK(b.closure_m.back() > a.closure_m.back());
+  s.stop_min_closure_rel = s.max_closure_rel;  // must be below the closure limit
+  CHECK_THROWS_AS(run_brazilian(s), pulvis::InputError);
 }
