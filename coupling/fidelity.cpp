@@ -27,6 +27,27 @@ const CampaignFidelity& campaign_fidelity(const std::string& name, const std::st
   throw InputError(file, key, "\"" + name + "\"", "one of " + fidelity_names());
 }
 
+dem::FidelityDefaults impact_fidelity_defaults(const CampaignFidelity& p) {
+  dem::FidelityDefaults d;
+  d.name = p.name;
+  d.spheres_across = p.spheres_across;
+  d.dt_safety = p.dt_safety;
+  return d;
+}
+
+dem::FidelityDefaults bed_fidelity_defaults(const std::string& name, const std::string& file,
+                                            const std::string& key) {
+  // The bed table of coupling/fidelity.hpp and README; names as the campaign's.
+  static const std::vector<dem::FidelityDefaults> presets = {
+      {"fast", 6, 0.5, 8},
+      {"balanced", 8, 0.4, 12},
+      {"accurate", 12, 0.25, 24},
+  };
+  for (const auto& p : presets)
+    if (p.name == name) return p;
+  throw InputError(file, key, "\"" + name + "\"", "one of " + fidelity_names());
+}
+
 std::vector<double> geometric_values(double lo, double hi, int n) {
   if (n == 1) return {std::sqrt(lo * hi)};
   std::vector<double> v;

@@ -25,8 +25,25 @@
 // calibration, run at a fixed number of spheres across the disc, gives one σ_c for every R.
 // What a preset changes is the resolution x/R; the study (bench/fidelity_study.cpp, README)
 // measures what that costs in accuracy.
+//
+// `calibrate_breakage impact --fidelity NAME` takes the campaign preset's spheres_across (of the
+// scene's agglomerate, [agglomerate] spheres_across) and run.dt_safety; repeats and energies
+// have no meaning for one impact. `calibrate_breakage bed --fidelity NAME` has its own table,
+// since a bed holds many agglomerates at once and costs ~agglomerates x spheres_across^4 /
+// dt_safety:
+//
+//   preset     [agglomerates] spheres_across  run.dt_safety  bed.agglomerates
+//   fast                  6                       0.5              8
+//   balanced              8                       0.4             12
+//   accurate             12                       0.25            24
+//
+// (spheres across the smallest [feed] size; accurate costs about (12/6)^4 x 2 x 3 = 96 times
+// fast). A packing file (impact `packing`, bed `packing_file`) is used as it is:
+// spheres_across is then not applied (summary.json fidelity_not_applied).
 #include <string>
 #include <vector>
+
+#include "dem/fidelity_defaults.hpp"
 
 namespace pulvis::coupling {
 
@@ -45,6 +62,13 @@ std::string fidelity_names();
 /// The preset NAME; an unknown name is an InputError naming FILE and KEY (e.g. "--fidelity").
 const CampaignFidelity& campaign_fidelity(const std::string& name, const std::string& file,
                                           const std::string& key);
+/// The knobs of campaign preset P that one impact scene has: spheres_across, dt_safety.
+dem::FidelityDefaults impact_fidelity_defaults(const CampaignFidelity& p);
+
+/// The bed preset NAME (table above); an unknown name is an InputError naming FILE and KEY.
+dem::FidelityDefaults bed_fidelity_defaults(const std::string& name, const std::string& file,
+                                            const std::string& key);
+
 /// N values geometric from LO to HI (both included; N = 1 gives sqrt(LO HI)).
 std::vector<double> geometric_values(double lo, double hi, int n);
 

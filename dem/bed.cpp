@@ -969,7 +969,20 @@ static void write_bed_outputs(const BedSpec& spec, const BedResult& r, const Bed
     }
     o << "  ],\n"
       << "  \"dt_s\": " << json_num(r.dt_s) << ",\n"
-      << "  \"steps_prep\": " << r.steps_prep << ",\n"
+      << "  \"dt_safety\": " << json_num(spec.dt_safety) << ",\n";
+    {
+      // The generator's sphere size (a packing file's spheres are what they are: null).
+      double x_min = spec.feed.empty() ? 0 : spec.feed.front().diameter_m;
+      for (const auto& c : spec.feed) x_min = std::min(x_min, c.diameter_m);
+      const bool generated = !spec.packing_file;
+      o << "  \"sphere_radius_um\": "
+        << (generated ? json_num(spec.sphere_radius_m * 1e6) : std::string("null")) << ",\n"
+        << "  \"spheres_across\": "
+        << (generated ? json_num(x_min / (2 * spec.sphere_radius_m)) : std::string("null"))
+        << ",\n";
+      write_fidelity_json(o, out->fidelity);
+    }
+    o << "  \"steps_prep\": " << r.steps_prep << ",\n"
       << "  \"steps\": " << r.steps << ",\n"
       << "  \"threads\": " << spec.threads << ",\n"
       << "  \"wall_s\": " << json_num(r.wall_s) << ",\n"

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/fidelity_defaults.hpp"
 #include "dem/material.hpp"
 #include "dem/packing.hpp"
 #include "dem/simulation.hpp"
@@ -258,6 +259,7 @@ struct BedOutputs {
   bool progress = true;
   std::string config_text;  ///< recorded in summary.json
   std::string config_file;
+  FidelityRecord fidelity;  ///< the preset and where its knobs came from (summary.json)
   /// Checkpoints: DIR/checkpoint.h5 every checkpoint_every_s wall seconds (0: none); a run
   /// whose DIR holds a checkpoint with the same config_hash resumes from it, a different hash
   /// is an InputError (exit 2). The checkpoint is removed once the outputs are written.

@@ -1,5 +1,6 @@
 #include "dem/bed_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -27,7 +28,10 @@ int read_int(const TomlTable& t, const std::string& key, int fallback, int lo, i
 
 }  // namespace
 
-BedSpec read_bed_config(const TomlDoc& doc) {
+BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
+                        FidelityRecord* record) {
+  FidelityRecord rec;
+  if (preset) rec.preset = preset->name;
   const TomlTable root = TomlTable::root(doc);
   root.check_keys({"name", "description", "material_file", "material", "bond", "agglomerates",
                    "feed", "bed", "loading", "run", "study", "output"});
@@ -37,13 +41,18 @@ BedSpec read_bed_config(const TomlDoc& doc) {
     s.material = mb.material;
     s.bond = mb.bond;
   }
-  if (auto a = root.optional_table("agglomerates")) {
-    a->check_keys(
-        {"sphere_radius_um", "r_rel_fuzz", "packing_seed", "packing_file", "packing_cache_dir"});
+  const auto agg = root.optional_table("agglomerates");
+  if (const auto& a = agg) {
+    a->check_keys({"sphere_radius_um", "spheres_across", "r_rel_fuzz", "packing_seed",
+                   "packing_file", "packing_cache_dir"});
+    if (a->has("sphere_radius_um") && a->has("spheres_across"))
+      a->fail("spheres_across", format_number(a->get_double("spheres_across")),
+              "either sphere_radius_um or spheres_across, not both");
+    if (a->has("spheres_across") && a->has("packing_file"))
+      a->fail("spheres_across", format_number(a->get_double("spheres_across")),
+              "no spheres_across with a packing_file (its spheres are used as they are)");
     s.sphere_radius_m =
         a->positive("sphere_radius_um", a->get_double_or("sphere_radius_um", 100)) * 1e-6;
-    if (!(s.sphere_radius_m >= 1e-6 && s.sphere_radius_m <= 0.1))
-      a->fail("sphere_radius_um", format_number(s.sphere_radius_m * 1e6), "in [1, 1e5] µm");
     s.r_rel_fuzz = a->in_range("r_rel_fuzz", a->get_double_or("r_rel_fuzz", 0), 0, 0.999);
     s.packing_seed = read_seed(*a, "packing_seed", 1);
     if (auto f = a->optional_string("packing_file")) s.packing_file = a->resolve_path(*f);
@@ -65,7 +74,43 @@ BedSpec read_bed_config(const TomlDoc& doc) {
       s.feed.push_back({sizes[i] * 1e-3, fr[i]});
     }
   }
-  if (auto b = root.optional_table("bed")) {
+  {
+    // Sphere radius from spheres across the smallest feed size (the key, else the preset).
+    const bool has_file = agg && agg->has("packing_file");
+    const bool across_key = agg && agg->has("spheres_across");
+    const bool radius_key = agg && agg->has("sphere_radius_um");
+    const bool preset_across = preset && preset->spheres_across > 0;
+    if (preset_across && has_file) rec.not_applied.push_back("agglomerates.spheres_across");
+    if (across_key || (preset_across && !has_file && !radius_key)) {
+      double x_min = s.feed.front().diameter_m;
+      for (const auto& c : s.feed) x_min = std::min(x_min, c.diameter_m);
+      const double n = across_key
+                           ? agg->positive("spheres_across", agg->get_double("spheres_across"))
+                           : preset->spheres_across;
+      s.sphere_radius_m = x_min / (2 * n);
+    }
+    if (preset_across && !has_file)
+      rec.note(!across_key && !radius_key,
+               radius_key ? "agglomerates.sphere_radius_um" : "agglomerates.spheres_across");
+    if (!(s.sphere_radius_m >= 1e-6 && s.sphere_radius_m <= 0.1))
+      throw InputError(
+          doc.file, across_key ? "agglomerates.spheres_across" : "agglomerates.sphere_radius_um",
+          format_number(s.sphere_radius_m * 1e6) + " um", "a sphere radius in [1, 1e5] µm");
+  }
+  const auto bed_table = root.optional_table("bed");
+  const bool n_given = bed_table && bed_table->has("agglomerates");
+  if (preset && preset->agglomerates > 0) {
+    if (!n_given) s.agglomerates = preset->agglomerates;
+    rec.note(!n_given, "bed.agglomerates");
+  }
+  const auto run_table = root.optional_table("run");
+  const bool dt_given = run_table && run_table->has("dt_safety");
+  if (preset && preset->dt_safety > 0) {
+    if (!dt_given) s.dt_safety = preset->dt_safety;
+    rec.note(!dt_given, "run.dt_safety");
+  }
+  if (record) *record = rec;
+  if (const auto& b = bed_table) {
     b->check_keys({"agglomerates", "solid_fraction", "class_ratio", "prep_strain_rate_1_s"});
     s.agglomerates = read_int(*b, "agglomerates", s.agglomerates, 1, 1000000);
     s.solid_fraction = b->get_double_or("solid_fraction", s.solid_fraction);
@@ -94,7 +139,7 @@ BedSpec read_bed_config(const TomlDoc& doc) {
     s.confine_tolerance = l.get_double_or("confine_tolerance", s.confine_tolerance);
     s.confine_max_strain = l.get_double_or("confine_max_strain", s.confine_max_strain);
   }
-  if (auto r = root.optional_table("run")) {
+  if (const auto& r = run_table) {
     r->check_keys({"damping", "dt_safety", "threads", "seed", "servo_every", "samples"});
     s.damping = r->get_double_or("damping", s.damping);
     s.dt_safety = r->get_double_or("dt_safety", s.dt_safety);

@@ -3,12 +3,17 @@
 // data/beds/shear_servo_small.toml for every key.
 #include "common/toml_util.hpp"
 #include "dem/bed.hpp"
+#include "dem/fidelity_defaults.hpp"
 
 namespace pulvis::dem {
 
 /// Tables: [material] | material_file, [bond], [agglomerates], [feed], [bed], [loading], [run]
-/// (and [study], read by the program, ignored here). pulvis::InputError on bad input.
-BedSpec read_bed_config(const pulvis::TomlDoc& doc);
+/// (and [study], read by the program, ignored here). pulvis::InputError on bad input. PRESET
+/// (may be null) fills agglomerates.spheres_across (sphere radius = smallest feed size / (2 n);
+/// not applied with a packing_file), run.dt_safety and bed.agglomerates where the config leaves
+/// them out; RECORD (may be null) gets where each came from.
+BedSpec read_bed_config(const pulvis::TomlDoc& doc, const FidelityDefaults* preset = nullptr,
+                        FidelityRecord* record = nullptr);
 
 /// [output]: checkpoint_every_s (wall seconds between checkpoints while loading, default 600,
 /// 0: none) and checkpoint_every_steps (loading steps between checkpoints, default 0: none).

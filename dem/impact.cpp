@@ -472,7 +472,8 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
         << "  \"bonds_broken_shear\": " << r.bonds_broken_shear << ",\n"
         << "  \"bonds_broken_moment\": " << nm << ",\n"
         << "  \"fragments\": " << r.fragments.size() << ",\n"
-        << "  \"largest_fragment_fraction\": " << format_number(r.largest_fragment_fraction) << ",\n"
+        << "  \"largest_fragment_fraction\": " << format_number(r.largest_fragment_fraction)
+        << ",\n"
         << "  \"t10\": " << format_number(r.t10) << ",\n"
         << "  \"broken\": " << (r.broken ? "true" : "false") << ",\n"
         << "  \"broken_if_largest_below\": " << format_number(spec.broken_if_largest_below) << ",\n"
@@ -481,7 +482,18 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
         << "  \"steps\": " << r.steps << ",\n"
         << "  \"dt_s\": " << format_number(r.dt_s) << ",\n"
         << "  \"threads\": " << spec.threads << ",\n"
-        << "  \"packing_seed\": " << spec.agglomerate.seed << ",\n"
+        << "  \"dt_safety\": " << format_number(spec.dt_safety) << ",\n";
+      // The generator's sphere size (a packing file's spheres are what they are: null).
+      const bool generated = !spec.agglomerate.packing_file;
+      const auto& ag = spec.agglomerate;
+      o << "  \"sphere_radius_um\": "
+        << (generated ? format_number(ag.sphere_radius_m * 1e6) : std::string("null")) << ",\n"
+        << "  \"spheres_across\": "
+        << (generated ? format_number(ag.diameter_m / (2 * ag.sphere_radius_m))
+                      : std::string("null"))
+        << ",\n";
+      write_fidelity_json(o, out->fidelity);
+      o << "  \"packing_seed\": " << spec.agglomerate.seed << ",\n"
         << "  \"orientation_seed\": " << spec.orientation_seed << ",\n"
         << "  \"energy_balance_error\": " << format_number(r.energy_balance_error) << ",\n"
         << "  \"max_sphere_speed_m_s\": " << format_number(r.max_sphere_speed_m_s) << ",\n"

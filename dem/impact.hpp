@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/fidelity_defaults.hpp"
 #include "dem/material.hpp"
 #include "dem/packing.hpp"
 #include "dem/particles.hpp"
@@ -77,6 +78,7 @@ struct ImpactOutputs {
   int snapshot_every = 0;  ///< steps between snapshots; 0 = about 20 over the run
   bool progress = true;
   std::string config_text;  ///< recorded in summary.json (provenance)
+  FidelityRecord fidelity;  ///< the preset and where its knobs came from (summary.json)
 };
 
 /// A source packing of spheres of radius R (spread FUZZ) from SEED whose periodic box spans at

@@ -105,7 +105,10 @@ MaterialAndBond read_scene_material(const TomlDoc& doc) {
   return out;
 }
 
-ImpactSpec read_impact_scene(const TomlDoc& doc) {
+ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
+                             FidelityRecord* record) {
+  FidelityRecord rec;
+  if (preset) rec.preset = preset->name;
   const TomlTable root = TomlTable::root(doc);
   root.check_keys(
       {"name", "description", "material_file", "material", "bond", "agglomerate", "impact", "run"});
@@ -117,18 +120,34 @@ ImpactSpec read_impact_scene(const TomlDoc& doc) {
   }
 
   const TomlTable ag = root.table("agglomerate");
-  ag.check_keys(
-      {"packing", "diameter_mm", "sphere_radius_um", "r_rel_fuzz", "seed", "packing_cache_dir"});
+  ag.check_keys({"packing", "diameter_mm", "sphere_radius_um", "spheres_across", "r_rel_fuzz",
+                 "seed", "packing_cache_dir"});
+  const bool preset_across = preset && preset->spheres_across > 0;
   if (ag.has("packing")) {
-    for (const char* k : {"diameter_mm", "sphere_radius_um", "r_rel_fuzz", "seed"})
+    for (const char* k :
+         {"diameter_mm", "sphere_radius_um", "spheres_across", "r_rel_fuzz", "seed"})
       if (ag.has(k))
         ag.fail(k, "(given)",
                 "no generator key when packing = \"...\" is given (the file is used as it is)");
     s.agglomerate.packing_file = ag.resolve_path(ag.get_string("packing"));
+    if (preset_across) rec.not_applied.push_back("agglomerate.spheres_across");
   } else {
     s.agglomerate.diameter_m = 1e-3 * ag.positive("diameter_mm", ag.get_double("diameter_mm"));
-    s.agglomerate.sphere_radius_m =
-        1e-6 * ag.positive("sphere_radius_um", ag.get_double_or("sphere_radius_um", 100.0));
+    if (ag.has("sphere_radius_um") && ag.has("spheres_across"))
+      ag.fail("spheres_across", format_number(ag.get_double("spheres_across")),
+              "either sphere_radius_um or spheres_across, not both");
+    if (ag.has("spheres_across") || (preset_across && !ag.has("sphere_radius_um"))) {
+      // R = D / (2 n): n spheres across the agglomerate.
+      const double n = ag.has("spheres_across")
+                           ? ag.positive("spheres_across", ag.get_double("spheres_across"))
+                           : preset->spheres_across;
+      s.agglomerate.sphere_radius_m = s.agglomerate.diameter_m / (2 * n);
+      if (preset_across) rec.note(!ag.has("spheres_across"), "agglomerate.spheres_across");
+    } else {
+      s.agglomerate.sphere_radius_m =
+          1e-6 * ag.positive("sphere_radius_um", ag.get_double_or("sphere_radius_um", 100.0));
+      if (preset_across) rec.note(false, "agglomerate.sphere_radius_um");
+    }
     if (s.agglomerate.sphere_radius_m < kMinRadius_m ||
         s.agglomerate.sphere_radius_m > kMaxRadius_m)
       ag.fail("sphere_radius_um", format_number(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
@@ -160,7 +179,14 @@ ImpactSpec read_impact_scene(const TomlDoc& doc) {
   s.quiet_time_s = im.positive("quiet_time_s", im.get_double_or("quiet_time_s", s.quiet_time_s));
   s.orientation_seed = read_seed(im, "orientation_seed", 1);
 
-  if (auto run = root.optional_table("run")) {
+  const auto run_table = root.optional_table("run");
+  const bool dt_given = run_table && run_table->has("dt_safety");
+  if (preset && preset->dt_safety > 0) {
+    if (!dt_given) s.dt_safety = preset->dt_safety;
+    rec.note(!dt_given, "run.dt_safety");
+  }
+  if (record) *record = rec;
+  if (const auto& run = run_table) {
     run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
     s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
     // MODEL §1.6: Δt = f_s·Δt_P; above 1 the step exceeds the P-wave step and the leapfrog

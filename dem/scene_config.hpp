@@ -5,6 +5,7 @@
 
 #include "common/toml_util.hpp"
 #include "dem/brazilian.hpp"
+#include "dem/fidelity_defaults.hpp"
 #include "dem/impact.hpp"
 #include "dem/material.hpp"
 
@@ -28,8 +29,12 @@ struct MaterialAndBond {
 MaterialAndBond read_scene_material(const pulvis::TomlDoc& doc);
 
 /// Tables [material] | material_file, [bond], [agglomerate], [impact], [run]; see
-/// data/scenes/impact_plane.toml for every key.
-ImpactSpec read_impact_scene(const pulvis::TomlDoc& doc);
+/// data/scenes/impact_plane.toml for every key. PRESET (may be null) fills agglomerate
+/// spheres_across (-> sphere_radius_um) and run.dt_safety where the scene leaves them out
+/// (spheres_across is not applied to a `packing = "..."` file); RECORD (may be null) gets where
+/// each came from.
+ImpactSpec read_impact_scene(const pulvis::TomlDoc& doc, const FidelityDefaults* preset = nullptr,
+                             FidelityRecord* record = nullptr);
 
 /// A coal file (data/coal/*.toml: [measured], [material]) plus optional [brazilian], [bond],
 /// [run]; see data/scenes/brazilian_fast.toml for every key. PRESET_OVERRIDE (e.g. "fast" from

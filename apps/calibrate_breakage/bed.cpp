@@ -6,14 +6,15 @@
 
 #include <algorithm>
 #include <cstdlib>
-#include <string>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "apps/calibrate_breakage/commands.hpp"
+#include "apps/calibrate_breakage/fidelity_option.hpp"
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
@@ -29,6 +30,7 @@ struct BedArgs {
   std::string config;
   std::string out = "bed_out";
   std::string impact_kernels;
+  std::string fidelity;
   int threads = 0;
   long stop_after_steps = -1;
   bool quiet = false;
@@ -45,13 +47,15 @@ struct StudyRow {
 /// One bed run into DIR (resuming DIR/checkpoint.h5 if there); std::nullopt when it stopped
 /// early (--stop-after-steps).
 std::optional<dem::BedResult> run_one(const dem::BedSpec& spec, const TomlDoc& doc,
-                                      const BedArgs& a, const std::filesystem::path& dir) {
+                                      const BedArgs& a, const std::filesystem::path& dir,
+                                      const dem::FidelityRecord& fidelity) {
   const dem::Packing source = dem::bed_source_packing(spec);
   dem::BedOutputs out;
   out.dir = dir.string();
   out.progress = !a.quiet;
   out.config_text = doc.text;
   out.config_file = a.config;
+  out.fidelity = fidelity;
   out.config_hash = coupling::fnv1a64_hex(dem::canonical_bed_text(spec));
   const dem::BedOutputConfig oc = dem::read_bed_output_config(doc);
   out.checkpoint_every_s = oc.checkpoint_every_s;
@@ -80,8 +84,10 @@ double broken_rate_per_strain(const dem::BedResult& r) {
 }
 
 int run_bed_command(const BedArgs& a) {
+  const std::optional<dem::FidelityDefaults> preset = bed_defaults_of_fidelity(a.fidelity);
   const TomlDoc doc = load_toml(a.config);
-  dem::BedSpec spec = dem::read_bed_config(doc);
+  dem::FidelityRecord fidelity;
+  dem::BedSpec spec = dem::read_bed_config(doc, preset ? &*preset : nullptr, &fidelity);
   if (a.threads > 0) spec.threads = a.threads;
   // Study lists are read (and checked) before anything runs.
   std::vector<std::pair<std::string, std::vector<double>>> study;
@@ -104,7 +110,8 @@ int run_bed_command(const BedArgs& a) {
   }
   dem::read_bed_output_config(doc);  // checked before anything runs
   const std::filesystem::path out(a.out);
-  const std::optional<dem::BedResult> first = run_one(spec, doc, a, out);
+  if (preset) std::cerr << "bed: " << fidelity_note(fidelity) << '\n';
+  const std::optional<dem::BedResult> first = run_one(spec, doc, a, out, fidelity);
   if (!first) {
     std::cout << "bed: stopped after " << a.stop_after_steps << " loading steps; checkpoint "
               << (out / "checkpoint.h5").string() << " (run again to resume)\n";
@@ -146,7 +153,7 @@ int run_bed_command(const BedArgs& a) {
       }
       dem::validate(s, a.config);
       const auto dir = out / "study" / (key + "_" + std::to_string(k));
-      std::optional<dem::BedResult> rk = run_one(s, doc, a, dir);
+      std::optional<dem::BedResult> rk = run_one(s, doc, a, dir, fidelity);
       if (!rk) {
         std::cout << "bed study: stopped in " << dir.string() << " (run again to resume)\n";
         return 0;
@@ -214,6 +221,9 @@ void register_bed(CLI::App& app, Action& run) {
   sub->add_option("--threads", args->threads, "threads (overrides [run] threads)");
   sub->add_option("--impact-kernels", args->impact_kernels,
                   "impact kernels.h5 to compare with at equal specific energy");
+  add_fidelity_option(sub, args->fidelity,
+                      "[agglomerates] spheres_across of the smallest feed size, run.dt_safety and "
+                      "bed.agglomerates (README \"Fidelity presets\")");
   sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
   sub->add_flag("--quiet", args->quiet, "no progress line");
   sub->add_option("--stop-after-steps", args->stop_after_steps,

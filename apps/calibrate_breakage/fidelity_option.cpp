@@ -17,4 +17,29 @@ std::string brazilian_preset_of_fidelity(const std::string& fidelity) {
   return name == "balanced" ? "default" : name;
 }
 
+std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& fidelity) {
+  if (fidelity.empty()) return std::nullopt;
+  return coupling::impact_fidelity_defaults(
+      coupling::campaign_fidelity(fidelity, "(command line)", "--fidelity"));
+}
+
+std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& fidelity) {
+  if (fidelity.empty()) return std::nullopt;
+  return coupling::bed_fidelity_defaults(fidelity, "(command line)", "--fidelity");
+}
+
+std::string fidelity_note(const dem::FidelityRecord& r) {
+  if (r.preset.empty()) return "";
+  auto join = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const auto& x : v) out += (out.empty() ? "" : ", ") + x;
+    return out.empty() ? std::string("none") : out;
+  };
+  std::string s = "fidelity preset " + r.preset + "; from the preset: " + join(r.from_preset) +
+                  "; from the config (wins over the preset): " + join(r.from_config);
+  if (!r.not_applied.empty())
+    s += "; not applied (packing file used as it is): " + join(r.not_applied);
+  return s;
+}
+
 }  // namespace pulvis::apps

@@ -3,7 +3,10 @@
 // campaign presets are coupling/fidelity.hpp, the Brazilian ones dem/brazilian.hpp
 // (apply_brazilian_preset), mapped here.
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <string>
+
+#include "dem/fidelity_defaults.hpp"
 
 namespace pulvis::apps {
 
@@ -14,5 +17,15 @@ void add_fidelity_option(CLI::App* sub, std::string& target, const std::string& 
 /// The Brazilian preset of a fidelity name: fast -> "fast", balanced -> "default",
 /// accurate -> "accurate"; "" -> "". An unknown name is an InputError naming --fidelity.
 std::string brazilian_preset_of_fidelity(const std::string& fidelity);
+
+/// The knobs --fidelity NAME sets on one impact scene (the campaign preset's spheres_across and
+/// dt_safety) or on a bed (coupling/fidelity.hpp, bed table); std::nullopt for "". An unknown
+/// name is an InputError naming --fidelity.
+std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& fidelity);
+std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& fidelity);
+
+/// "fidelity preset NAME; from the preset: ...; from the config (wins over the preset): ...",
+/// with "; not applied: ..." when some knob did not apply; "" without a preset.
+std::string fidelity_note(const dem::FidelityRecord& r);
 
 }  // namespace pulvis::apps

@@ -5,8 +5,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "apps/calibrate_breakage/commands.hpp"
+#include "apps/calibrate_breakage/fidelity_option.hpp"
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "dem/scene_config.hpp"
@@ -17,6 +19,7 @@ struct ImpactArgs {
   std::string scene;
   std::string out;
   std::string packing_cache;
+  std::string fidelity;
   bool no_snapshots = false;
   bool quiet = false;
   int snapshot_every = 0;
@@ -34,12 +37,17 @@ void register_impact(CLI::App& app, Action& run) {
                   "cache directory of generated source packings (default: "
                   "[agglomerate] packing_cache_dir, else $PULVIS_PACKING_CACHE, else none)");
   sub->add_option("--snapshot-every", args->snapshot_every, "steps between snapshots (0: ~20)");
+  add_fidelity_option(sub, args->fidelity,
+                      "[agglomerate] spheres_across and run.dt_safety of the campaign preset");
   sub->add_flag("--no-snapshots", args->no_snapshots, "do not write HDF5/XDMF snapshots");
   sub->add_flag("--quiet", args->quiet, "no progress line");
   sub->callback([&run, args] {
     run = [args]() -> int {
+      const std::optional<dem::FidelityDefaults> preset =
+          impact_defaults_of_fidelity(args->fidelity);
       const TomlDoc doc = load_toml(args->scene);
-      dem::ImpactSpec spec = dem::read_impact_scene(doc);
+      dem::FidelityRecord fidelity;
+      dem::ImpactSpec spec = dem::read_impact_scene(doc, preset ? &*preset : nullptr, &fidelity);
       if (!args->packing_cache.empty())
         spec.agglomerate.packing_cache_dir = args->packing_cache;
       else if (spec.agglomerate.packing_cache_dir.empty())
@@ -55,6 +63,8 @@ void register_impact(CLI::App& app, Action& run) {
       out.snapshot_every = args->snapshot_every;
       out.progress = !args->quiet;
       out.config_text = doc.text;
+      out.fidelity = fidelity;
+      if (preset) std::fprintf(stderr, "impact: %s\n", fidelity_note(fidelity).c_str());
       const dem::ImpactResult r = dem::run_impact(spec, &out);
       std::printf("impact: %s, v = %.4g m/s, W_m = %.4g J/kg\n",
                   spec.target == dem::ImpactSpec::Target::plane ? "plane" : "agglomerate pair",

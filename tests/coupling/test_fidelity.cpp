@@ -3,17 +3,21 @@
 // the rule "the bond strength is not rescaled with the sphere radius" holds because the bonded
 // DEM is scale-free: the same agglomerate in spheres at R and 2R (times scaled with R) breaks the
 // same at the same impact speed.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/campaign_config.hpp"
 #include "coupling/fidelity.hpp"
+#include "dem/bed_config.hpp"
 #include "dem/impact.hpp"
+#include "dem/scene_config.hpp"
 #include "tests/dem/fcc_agglomerate.hpp"
 
 using namespace pulvis;
@@ -177,4 +181,128 @@ TEST_CASE("fidelity: the bonded DEM is scale-free, so sigma_c is not rescaled wi
   REQUIRE(a.bonds_broken > 0);
   CHECK(a.bonds_broken == Approx(b.bonds_broken).epsilon(0.03));
   CHECK(a.largest_fragment_fraction == Approx(b.largest_fragment_fraction).margin(0.02));
+}
+
+namespace {
+// The README's impact/bed preset table ("| preset | impact: ... | bed: `bed.agglomerates` |"),
+// the documented truth the readers must follow: value of COLUMN for preset NAME.
+double readme_preset_value(const std::string& name, const std::string& column) {
+  std::ifstream in(std::string(PULVIS_SOURCE_DIR) + "/README.md");
+  std::string line;
+  auto cells = [](std::string l) {
+    std::vector<std::string> out;
+    std::string cur;
+    for (char ch : l.substr(1)) {
+      if (ch == '|') {
+        const auto a = cur.find_first_not_of(' '), b = cur.find_last_not_of(' ');
+        out.push_back(a == std::string::npos ? "" : cur.substr(a, b - a + 1));
+        cur.clear();
+      } else if (ch != '`') {
+        cur += ch;
+      }
+    }
+    return out;
+  };
+  std::vector<std::string> head;
+  while (std::getline(in, line))
+    if (line.rfind("| preset |", 0) == 0 &&
+        line.find("bed: `bed.agglomerates`") != std::string::npos) {
+      head = cells(line);
+      break;
+    }
+  REQUIRE(!head.empty());
+  const auto col = std::find(head.begin(), head.end(), column);
+  REQUIRE(col != head.end());
+  while (std::getline(in, line) && line.rfind("|", 0) == 0) {
+    const auto row = cells(line);
+    if (!row.empty() && row[0] == name) return std::stod(row.at(std::size_t(col - head.begin())));
+  }
+  FAIL("preset " << name << " not in the README table");
+  return 0;
+}
+
+const char* kImpactScene = R"(
+[agglomerate]
+diameter_mm = 1.2
+[impact]
+target = "plane"
+speed_m_s = 10
+)";
+}  // namespace
+
+TEST_CASE("fidelity: impact --fidelity fills spheres_across and dt_safety, explicit keys win",
+          "[fidelity]") {
+  for (const std::string name : {"fast", "balanced", "accurate"}) {
+    const dem::FidelityDefaults d = impact_fidelity_defaults(preset(name));
+    dem::FidelityRecord rec;
+    const dem::ImpactSpec s = dem::read_impact_scene(
+        parse_toml(std::string(kMaterial) + kImpactScene, "imp.toml"), &d, &rec);
+    const double n = readme_preset_value(name, "impact: agglomerate.spheres_across");
+    CHECK(s.agglomerate.sphere_radius_m == Approx(1.2e-3 / (2 * n)).epsilon(1e-12));
+    CHECK(s.dt_safety == readme_preset_value(name, "impact: run.dt_safety"));
+    CHECK(rec.preset == name);
+    CHECK(rec.from_preset ==
+          std::vector<std::string>{"agglomerate.spheres_across", "run.dt_safety"});
+  }
+  // Explicit keys win: sphere_radius_um, and run.dt_safety.
+  const dem::FidelityDefaults d = impact_fidelity_defaults(preset("accurate"));
+  dem::FidelityRecord rec;
+  const dem::ImpactSpec s = dem::read_impact_scene(
+      parse_toml(std::string(kMaterial) +
+                     "[agglomerate]\ndiameter_mm = 1.2\nsphere_radius_um = 80\n[impact]\n"
+                     "target = \"plane\"\nspeed_m_s = 10\n[run]\ndt_safety = 0.45\n",
+                 "imp.toml"),
+      &d, &rec);
+  CHECK(s.agglomerate.sphere_radius_m == Approx(80e-6));
+  CHECK(s.dt_safety == 0.45);
+  CHECK(rec.from_preset.empty());
+  CHECK(rec.from_config ==
+        std::vector<std::string>{"agglomerate.sphere_radius_um", "run.dt_safety"});
+  // spheres_across is also a plain key, exclusive with sphere_radius_um.
+  const dem::ImpactSpec k = dem::read_impact_scene(parse_toml(
+      std::string(kMaterial) + "[agglomerate]\ndiameter_mm = 1.2\nspheres_across = 10\n[impact]\n"
+                               "target = \"plane\"\nspeed_m_s = 10\n",
+      "imp.toml"));
+  CHECK(k.agglomerate.sphere_radius_m == Approx(60e-6));
+  CHECK_THROWS_AS(dem::read_impact_scene(parse_toml(
+                      std::string(kMaterial) +
+                          "[agglomerate]\ndiameter_mm = 1.2\nspheres_across = 10\n"
+                          "sphere_radius_um = 50\n[impact]\ntarget = \"plane\"\nspeed_m_s = 10\n",
+                      "imp.toml")),
+                  InputError);
+}
+
+TEST_CASE("fidelity: bed --fidelity fills spheres_across, dt_safety, agglomerates", "[fidelity]") {
+  // Two feed sizes: spheres_across counts across the smaller (0.6 mm).
+  const std::string bed = std::string(kMaterial) + R"(
+[feed]
+sizes_mm = [0.8, 0.6]
+[loading]
+mode = "compression"
+strain_rate_1_s = 100
+end_strain = 0.5
+)";
+  for (const std::string name : {"fast", "balanced", "accurate"}) {
+    const dem::FidelityDefaults d = bed_fidelity_defaults(name, "test", "--fidelity");
+    dem::FidelityRecord rec;
+    const dem::BedSpec s = dem::read_bed_config(parse_toml(bed, "bed.toml"), &d, &rec);
+    const double n = readme_preset_value(name, "bed: agglomerates.spheres_across");
+    CHECK(s.sphere_radius_m == Approx(0.6e-3 / (2 * n)).epsilon(1e-12));
+    CHECK(s.dt_safety == readme_preset_value(name, "bed: run.dt_safety"));
+    CHECK(s.agglomerates == readme_preset_value(name, "bed: bed.agglomerates"));
+    CHECK(rec.from_preset.size() == 3);
+  }
+  const dem::FidelityDefaults d = bed_fidelity_defaults("accurate", "test", "--fidelity");
+  dem::FidelityRecord rec;
+  const dem::BedSpec s = dem::read_bed_config(
+      parse_toml(bed + "[agglomerates]\nsphere_radius_um = 70\n[bed]\nagglomerates = 5\n"
+                       "[run]\ndt_safety = 0.45\n",
+                 "bed.toml"),
+      &d, &rec);
+  CHECK(s.sphere_radius_m == Approx(70e-6));
+  CHECK(s.agglomerates == 5);
+  CHECK(s.dt_safety == 0.45);
+  CHECK(rec.from_config.size() == 3);
+  CHECK(rec.from_preset.empty());
+  CHECK_THROWS_AS(bed_fidelity_defaults("finest", "test", "--fidelity"), InputError);
 }

@@ -1,0 +1,35 @@
+#pragma once
+// What a fidelity preset (`calibrate_breakage impact|bed --fidelity NAME`; the preset tables are
+// coupling/fidelity.hpp and README "Fidelity presets") puts in place of the knobs a scene file
+// leaves out, and the record of where each knob came from (summary.json). The dem layer only
+// applies the numbers: explicit keys of the scene always win.
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace pulvis::dem {
+
+struct FidelityDefaults {
+  std::string name;
+  /// Agglomerate diameter (a bed: the smallest feed size) / sphere diameter, i.e. the sphere
+  /// radius R = x / (2 spheres_across); 0 = not set by the preset.
+  double spheres_across = 0;
+  double dt_safety = 0;  ///< run.dt_safety; 0 = not set
+  int agglomerates = 0;  ///< bed.agglomerates (beds only); 0 = not set
+};
+
+/// Where each knob of a preset came from, by config key (e.g. "run.dt_safety").
+struct FidelityRecord {
+  std::string preset;  ///< "" = no preset
+  std::vector<std::string> from_preset;
+  std::vector<std::string> from_config;  ///< keys the preset has that the scene set (they win)
+  std::vector<std::string> not_applied;  ///< e.g. spheres_across with a packing file
+  /// Files the key under the right list (nothing without a preset).
+  void note(bool by_preset, const std::string& key);
+};
+
+/// The record as summary.json members, each line `  "key": value,` (a trailing comma after
+/// the last): fidelity, fidelity_from_preset, fidelity_from_config, fidelity_not_applied.
+void write_fidelity_json(std::ostream& o, const FidelityRecord& r);
+
+}  // namespace pulvis::dem
