@@ -98,16 +98,12 @@ BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
           format_number(s.sphere_radius_m * 1e6) + " um", "a sphere radius in [1, 1e5] µm");
   }
   const auto bed_table = root.optional_table("bed");
-  const bool n_given = bed_table && bed_table->has("agglomerates");
-  if (preset && preset->agglomerates > 0) {
-    if (!n_given) s.agglomerates = preset->agglomerates;
-    rec.note(!n_given, "bed.agglomerates");
-  }
   const auto run_table = root.optional_table("run");
-  const bool dt_given = run_table && run_table->has("dt_safety");
-  if (preset && preset->dt_safety > 0) {
-    if (!dt_given) s.dt_safety = preset->dt_safety;
-    rec.note(!dt_given, "run.dt_safety");
+  if (preset) {
+    rec.fill(preset->agglomerates, bed_table && bed_table->has("agglomerates"), "bed.agglomerates",
+             s.agglomerates);
+    rec.fill(preset->dt_safety, run_table && run_table->has("dt_safety"), "run.dt_safety",
+             s.dt_safety);
   }
   if (record) *record = rec;
   if (const auto& b = bed_table) {

@@ -26,6 +26,14 @@ struct FidelityRecord {
   std::vector<std::string> not_applied;  ///< e.g. spheres_across with a packing file
   /// Files the key under the right list (nothing without a preset).
   void note(bool by_preset, const std::string& key);
+  /// The preset's knob KEY (PRESET_VALUE; <= 0: the preset has no such knob): put in VALUE
+  /// unless the config GIVEN it, and noted either way.
+  template <class T>
+  void fill(T preset_value, bool given, const std::string& key, T& value) {
+    if (preset.empty() || !(preset_value > 0)) return;
+    if (!given) value = preset_value;
+    note(!given, key);
+  }
 };
 
 /// The record as summary.json members, each line `  "key": value,` (a trailing comma after

@@ -180,11 +180,9 @@ ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
   s.orientation_seed = read_seed(im, "orientation_seed", 1);
 
   const auto run_table = root.optional_table("run");
-  const bool dt_given = run_table && run_table->has("dt_safety");
-  if (preset && preset->dt_safety > 0) {
-    if (!dt_given) s.dt_safety = preset->dt_safety;
-    rec.note(!dt_given, "run.dt_safety");
-  }
+  if (preset)
+    rec.fill(preset->dt_safety, run_table && run_table->has("dt_safety"), "run.dt_safety",
+             s.dt_safety);
   if (record) *record = rec;
   if (const auto& run = run_table) {
     run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});

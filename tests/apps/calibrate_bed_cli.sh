@@ -33,13 +33,8 @@ end_strain = 0.1
 TOML
 }
 
-# A tiny periodic packing file: a simple cubic lattice of touching spheres (phi = 0.52).
-{
-  echo "# box_m = 0.002,0.002,0.002"
-  echo "x_m,y_m,z_m,radius_m"
-  awk 'BEGIN { for (i = 0; i < 10; i++) for (j = 0; j < 10; j++) for (k = 0; k < 10; k++)
-    printf "%.6e,%.6e,%.6e,0.0001\n", (2*i+1)*1e-4, (2*j+1)*1e-4, (2*k+1)*1e-4 }'
-} > "$WORK/pack.csv"
+. "$SRC/tests/apps/lib/fixtures.sh"
+cubic_bed_packing_csv "$WORK/pack.csv"
 
 expect2() {  # name, config text, expected substring of stderr
   printf '%s\n' "$2" > "$WORK/$1.toml"

@@ -9,20 +9,8 @@ T=$(mktemp -d "${TMPDIR:-/tmp}/pulvis_impact_cli.XXXXXX")
 trap 'rm -rf "$T"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# FCC agglomerate of 100 um spheres, 1.2 mm across.
-/usr/bin/python3 - "$T/agg.csv" <<'PY'
-import math, sys
-R = 100e-6; D = 1.2e-3; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
-with open(sys.argv[1], "w") as f:
-    f.write("x_m,y_m,z_m,radius_m\n")
-    for i in range(-n, n + 1):
-        for j in range(-n, n + 1):
-            for k in range(-n, n + 1):
-                for b in ((0, 0, 0), (.5, .5, 0), (.5, 0, .5), (0, .5, .5)):
-                    x, y, z = (i + b[0]) * a, (j + b[1]) * a, (k + b[2]) * a
-                    if x * x + y * y + z * z <= D * D / 4:
-                        f.write(f"{x!r},{y!r},{z!r},{R!r}\n")
-PY
+. "$SRC/tests/apps/lib/fixtures.sh"
+fcc_agglomerate_csv "$T/agg.csv"
 sed 's/,radius_m$/,r_m/; s/,[^,]*$//' "$T/agg.csv" > "$T/agg_nocol.csv"
 
 scene() {  # scene FILE [extra material line] [dt_safety]

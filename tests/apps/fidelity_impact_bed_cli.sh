@@ -30,20 +30,9 @@ assert set(table) == {"fast", "balanced", "accurate"}, table
 json.dump(table, sys.stdout)
 PY
 
-# ---- impact: FCC agglomerate of 100 um spheres, 1.2 mm across (as calibrate_impact_cli.sh).
-/usr/bin/python3 - "$T/agg.csv" <<'PY'
-import math, sys
-R = 100e-6; D = 1.2e-3; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
-with open(sys.argv[1], "w") as f:
-    f.write("x_m,y_m,z_m,radius_m\n")
-    for i in range(-n, n + 1):
-        for j in range(-n, n + 1):
-            for k in range(-n, n + 1):
-                for b in ((0, 0, 0), (.5, .5, 0), (.5, 0, .5), (0, .5, .5)):
-                    x, y, z = (i + b[0]) * a, (j + b[1]) * a, (k + b[2]) * a
-                    if x * x + y * y + z * z <= D * D / 4:
-                        f.write(f"{x!r},{y!r},{z!r},{R!r}\n")
-PY
+# ---- impact: the FCC agglomerate of calibrate_impact_cli.sh.
+. "$SRC/tests/apps/lib/fixtures.sh"
+fcc_agglomerate_csv "$T/agg.csv"
 impact_scene() {  # FILE [run-table line]
   cat > "$1" <<TOML
 [material]
@@ -70,13 +59,15 @@ TOML
 impact_scene "$T/imp_free.toml" ""
 impact_scene "$T/imp_dt.toml" "dt_safety = 0.5"
 
-# Unknown preset: one line naming --fidelity, exit 2, nothing written.
-"$BIN" impact "$T/imp_free.toml" --fidelity finest --out "$T/imp_bad" --quiet > /dev/null 2> "$T/bad.err"
-rc=$?
-[ $rc -eq 2 ] || fail "impact --fidelity finest: exit $rc, expected 2 ($(cat "$T/bad.err"))"
-[ "$(wc -l < "$T/bad.err")" -eq 1 ] || fail "impact: stderr not one line: $(cat "$T/bad.err")"
-grep -q -- "--fidelity" "$T/bad.err" || fail "impact: message does not name --fidelity"
-[ ! -e "$T/imp_bad" ] || fail "impact: output written despite a bad preset"
+bad_preset() {  # SUBCOMMAND SCENE: an unknown preset is one line naming --fidelity, exit 2, no output
+  "$BIN" "$1" "$2" --fidelity finest --out "$T/bad_$1" --quiet > /dev/null 2> "$T/bad_$1.err"
+  local rc=$?
+  [ $rc -eq 2 ] || fail "$1 --fidelity finest: exit $rc, expected 2 ($(cat "$T/bad_$1.err"))"
+  [ "$(wc -l < "$T/bad_$1.err")" -eq 1 ] || fail "$1: stderr not one line: $(cat "$T/bad_$1.err")"
+  grep -q -- "--fidelity" "$T/bad_$1.err" || fail "$1: message does not name --fidelity"
+  [ ! -e "$T/bad_$1" ] || fail "$1: output written despite a bad preset"
+}
+bad_preset impact "$T/imp_free.toml"
 
 for p in fast accurate; do
   "$BIN" impact "$T/imp_free.toml" --fidelity $p --out "$T/imp_$p" --quiet --no-snapshots \
@@ -111,13 +102,8 @@ assert "run.dt_safety" in e["fidelity_from_config"] and "run.dt_safety" not in e
 assert abs(e["dt_s"] / run["fast"]["dt_s"] - 0.5 / table["fast"][col]) < 1e-8
 PY
 
-# ---- bed: a periodic simple cubic packing file (as calibrate_bed_cli.sh).
-{
-  echo "# box_m = 0.002,0.002,0.002"
-  echo "x_m,y_m,z_m,radius_m"
-  awk 'BEGIN { for (i = 0; i < 10; i++) for (j = 0; j < 10; j++) for (k = 0; k < 10; k++)
-    printf "%.6e,%.6e,%.6e,0.0001\n", (2*i+1)*1e-4, (2*j+1)*1e-4, (2*k+1)*1e-4 }'
-} > "$T/pack.csv"
+# ---- bed: the periodic simple cubic packing of calibrate_bed_cli.sh.
+cubic_bed_packing_csv "$T/pack.csv"
 bed_scene() {  # FILE [bed-table lines] [run-table lines]
   cat > "$1" <<TOML
 [material]
@@ -148,12 +134,7 @@ TOML
 }
 bed_scene "$T/bed_free.toml" "" ""
 bed_scene "$T/bed_explicit.toml" "agglomerates = 10" "dt_safety = 0.5"
-"$BIN" bed "$T/bed_free.toml" --fidelity finest --out "$T/bed_bad" --quiet > /dev/null 2> "$T/bbad.err"
-rc=$?
-[ $rc -eq 2 ] || fail "bed --fidelity finest: exit $rc, expected 2 ($(cat "$T/bbad.err"))"
-[ "$(wc -l < "$T/bbad.err")" -eq 1 ] || fail "bed: stderr not one line: $(cat "$T/bbad.err")"
-grep -q -- "--fidelity" "$T/bbad.err" || fail "bed: message does not name --fidelity"
-[ ! -e "$T/bed_bad" ] || fail "bed: output written despite a bad preset"
+bad_preset bed "$T/bed_free.toml"
 "$BIN" bed "$T/bed_free.toml" --fidelity balanced --out "$T/bed_balanced" --quiet \
   > /dev/null 2> "$T/bed_balanced.err" || fail "bed balanced: $(cat "$T/bed_balanced.err")"
 "$BIN" bed "$T/bed_explicit.toml" --fidelity accurate --out "$T/bed_explicit" --quiet \

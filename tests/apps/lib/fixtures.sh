@@ -1,0 +1,30 @@
+# Packing files shared by the CLI tests (sourced; not a test itself: ctest runs tests/apps/*.sh).
+
+# fcc_agglomerate_csv FILE: FCC agglomerate of 100 um spheres, 1.2 mm across (a lattice, so a
+# test does not depend on the packing generator).
+fcc_agglomerate_csv() {
+  /usr/bin/python3 - "$1" <<'PY'
+import math, sys
+R = 100e-6; D = 1.2e-3; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
+with open(sys.argv[1], "w") as f:
+    f.write("x_m,y_m,z_m,radius_m\n")
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            for k in range(-n, n + 1):
+                for b in ((0, 0, 0), (.5, .5, 0), (.5, 0, .5), (0, .5, .5)):
+                    x, y, z = (i + b[0]) * a, (j + b[1]) * a, (k + b[2]) * a
+                    if x * x + y * y + z * z <= D * D / 4:
+                        f.write(f"{x!r},{y!r},{z!r},{R!r}\n")
+PY
+}
+
+# cubic_bed_packing_csv FILE: a tiny periodic packing, a simple cubic lattice of 1000 touching
+# 100 um spheres in a 2 mm box (phi = 0.52).
+cubic_bed_packing_csv() {
+  {
+    echo "# box_m = 0.002,0.002,0.002"
+    echo "x_m,y_m,z_m,radius_m"
+    awk 'BEGIN { for (i = 0; i < 10; i++) for (j = 0; j < 10; j++) for (k = 0; k < 10; k++)
+      printf "%.6e,%.6e,%.6e,0.0001\n", (2*i+1)*1e-4, (2*j+1)*1e-4, (2*k+1)*1e-4 }'
+  } > "$1"
+}
