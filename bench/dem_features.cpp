@@ -2,20 +2,29 @@
 // then with one feature off at a time. The engine compiles its inner loops once per feature
 // combination (dem/scene.hpp), so a switched-off feature must be measurably cheaper.
 //
-// Scene: a periodic FCC lattice of 4·n³ spheres (R = 50 µm, nearest-neighbour distance 0.99
-// diameters: every neighbour overlaps). Two of the four simple-cubic sublattices are added
-// before create_bonds(), so each of their spheres has 4 bonds; the other two sublattices are
-// added afterwards and meet everything through frictional contacts (per sphere on average
-// 2 bonds, 10 contacts). Random velocities (σ = 0.01 m/s, and σ/R angular) exercise the shear
-// springs and moments; bonds are unbreakable so every variant does the same interactions.
-// Features: moments (bond bending/twist), friction (φ = 30° vs 0), Cundall damping (λ = 0.1 vs
-// 0), viscous damping (restitution 0.5 vs 1), cell deformation (simple shear L_xy vs L = 0).
+// Scenes (--scene):
+// - bonded_fcc (default): a periodic FCC lattice of 4·n³ spheres (R = 50 µm, nearest-neighbour
+//   distance 0.99 diameters: every neighbour overlaps). Two of the four simple-cubic sublattices
+//   are added before create_bonds(), so each of their spheres has 4 bonds; the other two
+//   sublattices are added afterwards and meet everything through frictional contacts (per sphere
+//   on average 2 bonds, 10 contacts). Interactions dominate the cost.
+// - sparse_pairs: 2·n³ spheres as n³ bonded pairs (centres 0.99 diameters apart) on a simple
+//   cubic lattice of spacing 6 R, so no pair touches another: half a bond and no contact per
+//   sphere. The per-sphere integration (where Cundall damping acts) is a large share of a step.
+// Random velocities (σ = 0.01 m/s, and σ/R angular) exercise the shear springs and moments;
+// bonds are unbreakable so every variant does the same interactions. Features: moments (bond
+// bending/twist), friction (φ = 30° vs 0), Cundall damping (λ = 0.1 vs 0), viscous damping
+// (restitution 0.5 vs 1), cell deformation (simple shear L_xy vs L = 0).
 //
 // Prints one line per feature:
-//   feature=<name> on_particle_steps_per_cpu_s=<x> off_particle_steps_per_cpu_s=<y> off_over_on=<y/x>
-// CPU time (std::clock) of the timed steps, best of --repeat runs (robust on a shared machine).
-// Never asserts.
+//   feature=<name> on_particle_steps_per_cpu_s=<x> off_particle_steps_per_cpu_s=<y>
+//   off_over_on=<y/x> off_over_on_median=<m> off_over_on_min=<a> off_over_on_max=<b>
+// CPU time (std::clock) of the timed steps. The variants run interleaved, round after round
+// (--repeat rounds), so a change of machine load hits all alike; on/off rates are the best over
+// the rounds, and off_over_on_median/min/max are over the per-round ratios (off run / all-on
+// run of the same round): the spread says what the machine's noise is. Never asserts.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -36,8 +45,10 @@ struct Variant {
   bool moments = true, friction = true, cundall = true, viscous = true, deform = true;
 };
 
+enum class SceneKind { bonded_fcc, sparse_pairs };
+
 /// Particle-steps per CPU second of `steps` steps of the scene with these features.
-double run(const Variant& f, int n, std::size_t steps, int threads) {
+double run(const Variant& f, SceneKind scene, int n, std::size_t steps, int threads) {
   Material m;
   m.young_Pa = 1e9;
   m.stiffness_ratio = 0.3;
@@ -51,19 +62,35 @@ double run(const Variant& f, int n, std::size_t steps, int threads) {
   opt.moments = f.moments;
 
   const double d = 0.99 * 2 * kR;
-  const double a = d * std::sqrt(2.0);
-  const double L = n * a;
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
-  auto sublattice = [&](int b, std::vector<Vec3>& out) {
+  std::vector<Vec3> bonded, loose;
+  double L = 0;
+  if (scene == SceneKind::bonded_fcc) {
+    const double a = d * std::sqrt(2.0);
+    L = n * a;
+    const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+    auto sublattice = [&](int b, std::vector<Vec3>& out) {
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+          for (int k = 0; k < n; ++k)
+            out.push_back(a * (Vec3(i, j, k) + basis[b] + Vec3::Constant(0.25)));
+    };
+    sublattice(0, bonded);
+    sublattice(1, bonded);
+    sublattice(2, loose);
+    sublattice(3, loose);
+  } else {
+    // Pairs 6 R apart: the nearest sphere of another pair is >= 4 R away (no contact forms in
+    // the run: the spheres move ~1e-3 R).
+    const double a = 6 * kR;
+    L = n * a;
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) out.push_back(a * (Vec3(i, j, k) + basis[b] + Vec3::Constant(0.25)));
-  };
-  std::vector<Vec3> bonded, loose;
-  sublattice(0, bonded);
-  sublattice(1, bonded);
-  sublattice(2, loose);
-  sublattice(3, loose);
+        for (int k = 0; k < n; ++k) {
+          const Vec3 c = a * (Vec3(i, j, k) + Vec3::Constant(0.5));
+          bonded.push_back(c - 0.5 * d * Vec3::UnitX());
+          bonded.push_back(c + 0.5 * d * Vec3::UnitX());
+        }
+  }
   Particles p;
   for (const auto& x : bonded) p.add_sphere(x, kR, kRho);
   Simulation sim(std::move(p), m, opt, PeriodicCell::box(L, L, L));
@@ -96,12 +123,19 @@ int main(int argc, char** argv) {
   CLI::App app{"pulvis DEM feature cost benchmark: each feature on and off"};
   int n = 12, threads = 1, repeat = 3;
   std::size_t steps = 200;
-  app.add_option("--cells", n, "FCC cells per edge (4·n³ spheres)")->check(CLI::Range(4, 40));
+  std::string scene_name = "bonded_fcc";
+  app.add_option("--cells", n,
+                 "lattice cells per edge (bonded_fcc: 4·n³ spheres, sparse_pairs: 2·n³)")
+      ->check(CLI::Range(4, 40));
   app.add_option("--steps", steps, "timed steps per run");
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
-  app.add_option("--repeat", repeat, "runs per variant (best CPU rate kept)")
+  app.add_option("--repeat", repeat, "rounds (every variant once per round, interleaved)")
       ->check(CLI::PositiveNumber);
+  app.add_option("--scene", scene_name, "bonded_fcc | sparse_pairs")
+      ->check(CLI::IsMember({"bonded_fcc", "sparse_pairs"}));
   CLI11_PARSE(app, argc, argv);
+  const SceneKind scene =
+      scene_name == "sparse_pairs" ? SceneKind::sparse_pairs : SceneKind::bonded_fcc;
 
   struct Feature {
     const char* name;
@@ -112,22 +146,34 @@ int main(int argc, char** argv) {
                               {"cundall_damping", &Variant::cundall},
                               {"viscous_damping", &Variant::viscous},
                               {"cell_deformation", &Variant::deform}};
-  std::printf("scene=bonded_fcc spheres=%d steps=%zu threads=%d repeat=%d\n", 4 * n * n * n,
+  const int spheres = (scene == SceneKind::bonded_fcc ? 4 : 2) * n * n * n;
+  std::printf("scene=%s spheres=%d steps=%zu threads=%d repeat=%d\n", scene_name.c_str(), spheres,
               steps, threads, repeat);
-  // Variants interleaved over the repeats so that a change of machine load hits all alike.
+  // Variants interleaved over the rounds so that a change of machine load hits all alike.
   const int nv = 1 + int(std::size(features));
-  std::vector<double> best(std::size_t(nv), 0.0);
+  std::vector<std::vector<double>> rate(static_cast<std::size_t>(nv));
   for (int r = 0; r < repeat; ++r)
     for (int v = 0; v < nv; ++v) {
       Variant var;
       if (v > 0) var.*(features[v - 1].flag) = false;
-      best[std::size_t(v)] = std::max(best[std::size_t(v)], run(var, n, steps, threads));
+      rate[std::size_t(v)].push_back(run(var, scene, n, steps, threads));
     }
-  std::printf("all_on particle_steps_per_cpu_s=%.4g\n", best[0]);
-  for (int v = 1; v < nv; ++v)
+  auto best = [&](int v) {
+    return *std::max_element(rate[std::size_t(v)].begin(), rate[std::size_t(v)].end());
+  };
+  std::printf("all_on particle_steps_per_cpu_s=%.4g\n", best(0));
+  for (int v = 1; v < nv; ++v) {
+    std::vector<double> ratio;
+    for (int r = 0; r < repeat; ++r)
+      ratio.push_back(rate[std::size_t(v)][std::size_t(r)] / rate[0][std::size_t(r)]);
+    std::sort(ratio.begin(), ratio.end());
+    const std::size_t m = ratio.size();
+    const double median = m % 2 ? ratio[m / 2] : 0.5 * (ratio[m / 2 - 1] + ratio[m / 2]);
     std::printf(
         "feature=%s on_particle_steps_per_cpu_s=%.4g off_particle_steps_per_cpu_s=%.4g "
-        "off_over_on=%.3f\n",
-        features[v - 1].name, best[0], best[std::size_t(v)], best[std::size_t(v)] / best[0]);
+        "off_over_on=%.3f off_over_on_median=%.3f off_over_on_min=%.3f off_over_on_max=%.3f\n",
+        features[v - 1].name, best(0), best(v), best(v) / best(0), median, ratio.front(),
+        ratio.back());
+  }
   return 0;
 }
