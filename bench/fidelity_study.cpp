@@ -8,6 +8,14 @@
 // The reference is a preset name (default: accurate, the most accurate setting this machine
 // affords within the study's time; README says what was used) or "custom" with the --ref-* knobs.
 // With --reuse a setting whose folder holds kernels.h5 and cpu.txt is not run again.
+//
+// --resolution N1,N2,...: resolution convergence instead (README "Resolution convergence"). Every
+// other knob held fixed (--res-dt-safety, --res-repeats, the energies --t10-low, --res-mid,
+// --t10-high, the agglomerate diameter of CONFIG), only spheres across the agglomerate N (so the
+// sphere radius R = x / (2 N)) varies; prints per N the measured mean t10 at the two t10 energies,
+// the broken fraction at the mid energy (binomial standard errors) and the CPU time. The bond
+// strength is the config's at every R (the model is scale-free); --scale-check N adds the row N
+// again at twice the diameter and twice R (times doubled), which a scale-free model reproduces.
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
@@ -19,6 +27,7 @@
 #include <fstream>
 #include <iostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/atomic_file.hpp"
@@ -30,6 +39,7 @@
 #include "coupling/campaign_dem.hpp"
 #include "coupling/campaign_kernels.hpp"
 #include "coupling/fidelity.hpp"
+#include "coupling/impact_outcome.hpp"
 #include "coupling/kernels_file.hpp"
 #include "coupling/kernels_to_pbm.hpp"
 #include "coupling/stressing.hpp"
@@ -69,6 +79,178 @@ double rel(double v, double ref) {
   return ref != 0 ? (v - ref) / ref : v - ref;
 }
 
+struct RunCost {
+  double packing_cpu_s = 0, impacts_cpu_s = 0;
+  int spheres = 0;
+};
+
+/// Runs the campaign C into DIR (source packing cached in CACHE) and times it, or with REUSE
+/// reads the cost of a complete earlier run (DIR/cpu.txt and, with KERNELS, DIR/kernels.h5).
+RunCost run_timed_campaign(const CampaignConfig& c, const fs::path& dir, const fs::path& cache,
+                           const std::string& name, int threads, bool reuse, bool kernels) {
+  RunCost r;
+  const fs::path cpu_file = dir / "cpu.txt";
+  if (reuse && (!kernels || fs::exists(dir / "kernels.h5")) && fs::exists(cpu_file)) {
+    std::ifstream in(cpu_file);
+    in >> r.packing_cpu_s >> r.impacts_cpu_s >> r.spheres;
+    return r;
+  }
+  fs::remove_all(dir);
+  prepare_campaign_dir(dir, campaign_record(c));
+  std::fprintf(stderr, "fidelity_study: %s: %zu energies x %d repeats at R = %.4g um\n",
+               name.c_str(), c.grid.W_m_J_per_kg.size(), c.grid.repeats,
+               c.impact.agglomerate.sphere_radius_m * 1e6);
+  // Warm-up: the source packing (generated once per radius and cached) and one impact.
+  const double t0 = process_cpu_s();
+  const dem::ImpactResult warm =
+      dem::run_impact(case_impact_spec(c, campaign_case(c.grid, 0), cache));
+  const double t1 = process_cpu_s();
+  r.spheres = warm.spheres;
+  CampaignRunOptions opt;
+  opt.threads = threads;
+  opt.progress = true;
+  run_campaign_cases(c.grid, dir, dem_case_runner(c, dir, cache), opt);
+  const double t2 = process_cpu_s();
+  r.impacts_cpu_s = t2 - t1;
+  // The warm-up's impact is one of the campaign's (case 0): its packing share is the rest.
+  r.packing_cpu_s =
+      std::max(0.0, (t1 - t0) - r.impacts_cpu_s / static_cast<double>(case_count(c.grid)));
+  if (kernels) {
+    CampaignKernelsOptions kopt;
+    kopt.plots = false;
+    extract_campaign_kernels(c, dir, kopt);
+  }
+  write_file_atomically(cpu_file, [&](std::ostream& o) {
+    o << r.packing_cpu_s << ' ' << r.impacts_cpu_s << ' ' << r.spheres << '\n';
+  });
+  return r;
+}
+
+/// Mean and standard error of the mean of V (SE 0 for fewer than 2 values).
+std::pair<double, double> mean_se(const std::vector<double>& v) {
+  if (v.empty()) return {0, 0};
+  double m = 0;
+  for (double x : v) m += x;
+  m /= double(v.size());
+  if (v.size() < 2) return {m, 0};
+  double ss = 0;
+  for (double x : v) ss += (x - m) * (x - m);
+  return {m, std::sqrt(ss / double(v.size() - 1) / double(v.size()))};
+}
+
+struct ResolutionOptions {
+  std::vector<double> across;
+  double scale_check = 0;  // 0: no scale-check row
+  double dt_safety = 0.5, W_lo = 20, W_mid = 10, W_hi = 100;
+  int repeats = 8;
+};
+
+// The resolution-convergence mode (header comment): one campaign per row, all knobs but the
+// sphere radius fixed.
+int resolution_study(const TomlDoc& base_doc, const ResolutionOptions& ro,
+                     const std::string& config, const fs::path& out, const fs::path& cache,
+                     int threads, bool reuse) {
+  struct ResRow {
+    std::string name;
+    double across = 0, size_mm = 0, radius_um = 0, x_res_rel = 0;
+    RunCost cost;
+    std::pair<double, double> t10_lo, t10_hi, p_mid, largest_mid;
+    bool stopped_by_limit = false;
+  };
+  std::vector<std::pair<std::string, double>> runs;  // (name, across); scale row: across < 0
+  for (double n : ro.across) runs.emplace_back("across_" + format_number(n), n);
+  if (ro.scale_check > 0)
+    runs.emplace_back("scale_x2_across_" + format_number(ro.scale_check), -ro.scale_check);
+  std::vector<ResRow> rows;
+  for (const auto& [name, signed_across] : runs) {
+    const bool scaled = signed_across < 0;
+    const double n = std::abs(signed_across);
+    TomlDoc doc = base_doc;
+    auto* cp = doc.root["campaign"].as_table();
+    cp->erase("energy_range_J_per_kg");
+    cp->erase("energies_per_size");
+    cp->erase("fidelity");
+    cp->insert_or_assign("energies_J_per_kg", toml::array{ro.W_lo, ro.W_mid, ro.W_hi});
+    cp->insert_or_assign("spheres_across", n);
+    cp->insert_or_assign("repeats", ro.repeats);
+    if (!doc.root.contains("run")) doc.root.insert("run", toml::table{});
+    auto* run = doc.root["run"].as_table();
+    run->insert_or_assign("dt_safety", ro.dt_safety);
+    if (scaled) {
+      // Twice the diameter at the same spheres across: R doubles, and so do all times of the
+      // scene (dt ~ R sqrt(rho/E), crossing time ~ x / v at the same speed).
+      const CampaignConfig plain = read_campaign_config(doc, "", "");
+      toml::array sizes;
+      for (double x : plain.grid.sizes_m) sizes.push_back(2e3 * x);
+      cp->insert_or_assign("sizes_mm", sizes);
+      cp->insert_or_assign("quiet_time_s", 2 * plain.impact.quiet_time_s);
+      run->insert_or_assign("end_time_s", 2 * plain.impact.end_time_s);
+    }
+    const CampaignConfig c = read_campaign_config(doc, "", "");
+    ResRow r;
+    r.name = name;
+    r.across = n;
+    r.size_mm = c.grid.sizes_m.front() * 1e3;
+    r.radius_um = c.impact.agglomerate.sphere_radius_m * 1e6;
+    const fs::path dir = out / "resolution" / name;
+    r.cost = run_timed_campaign(c, dir, cache, name, threads, reuse, false);
+    std::vector<double> t_lo, t_hi, broken_mid, largest_mid;
+    for (const auto& o : collect_outcomes(c.grid, dir)) {
+      r.x_res_rel = resolution_m(o) / o.size_m;
+      if (o.W_m_J_per_kg == ro.W_lo) t_lo.push_back(o.t10);
+      if (o.W_m_J_per_kg == ro.W_hi) t_hi.push_back(o.t10);
+      if (o.W_m_J_per_kg == ro.W_mid) {
+        broken_mid.push_back(o.broken ? 1 : 0);
+        largest_mid.push_back(o.largest_fraction);
+      }
+    }
+    r.t10_lo = mean_se(t_lo);
+    r.t10_hi = mean_se(t_hi);
+    r.largest_mid = mean_se(largest_mid);
+    // Binomial standard error sqrt(p (1 - p) / k) of the broken fraction.
+    const double p = mean_se(broken_mid).first, k = double(broken_mid.size());
+    r.p_mid = {p, k > 0 ? std::sqrt(p * (1 - p) / k) : 0};
+    rows.push_back(r);
+  }
+
+  std::printf(
+      "fidelity_study --resolution (pulvis %s): %s; fixed: dt_safety %.3g, %d repeats, W_m = "
+      "%g / %g / %g J/kg; the bond strength is the config's at every R (scale-free model)\n",
+      pulvis::version, config.c_str(), ro.dt_safety, ro.repeats, ro.W_lo, ro.W_mid, ro.W_hi);
+  std::printf("%-20s %6s %6s %6s %7s %7s %15s %15s %13s %13s %10s %10s\n", "row", "across", "x_mm",
+              "R_um", "spheres", "xres/x", "t10_lo+-se", "t10_hi+-se", "P_mid+-se", "largest_mid",
+              "imp_cpu_s", "pack_cpu_s");
+  const fs::path csv = out / "resolution_study.csv";
+  std::ofstream o(csv);
+  o << "# fidelity_study --resolution, pulvis " << pulvis::version << ", config " << config
+    << ", dt_safety " << ro.dt_safety << ", repeats " << ro.repeats << ", W_lo/W_mid/W_hi "
+    << ro.W_lo << '/' << ro.W_mid << '/' << ro.W_hi << " J/kg; t10 measured (mean, SE), "
+    << "P = broken fraction at W_mid (binomial SE); cpu = process CPU seconds\n"
+    << "row,spheres_across,size_mm,sphere_radius_um,spheres,x_res_over_x,t10_lo,t10_lo_se,"
+       "t10_hi,t10_hi_se,p_mid,p_mid_se,largest_mid,largest_mid_se,impacts_cpu_s,"
+       "packing_cpu_s\n";
+  for (const auto& r : rows) {
+    std::printf(
+        "%-20s %6.3g %6.3g %6.4g %7d %7.3f %7.3f+-%5.3f %7.3f+-%5.3f %6.2f+-%4.2f %6.3f+-%4.3f "
+        "%10.1f %10.1f\n",
+        r.name.c_str(), r.across, r.size_mm, r.radius_um, r.cost.spheres, r.x_res_rel,
+        r.t10_lo.first, r.t10_lo.second, r.t10_hi.first, r.t10_hi.second, r.p_mid.first,
+        r.p_mid.second, r.largest_mid.first, r.largest_mid.second, r.cost.impacts_cpu_s,
+        r.cost.packing_cpu_s);
+    o << r.name << ',' << r.across << ',' << r.size_mm << ',' << r.radius_um << ','
+      << r.cost.spheres << ',' << r.x_res_rel << ',' << r.t10_lo.first << ',' << r.t10_lo.second
+      << ',' << r.t10_hi.first << ',' << r.t10_hi.second << ',' << r.p_mid.first << ','
+      << r.p_mid.second << ',' << r.largest_mid.first << ',' << r.largest_mid.second << ','
+      << r.cost.impacts_cpu_s << ',' << r.cost.packing_cpu_s << '\n';
+  }
+  std::printf(
+      "(t10 = mass fraction finer than x/10, measured; it is 0 by construction while one sphere "
+      "is coarser than x/10, i.e. xres/x > 0.1; P_mid = broken fraction at %g J/kg; cpu: process "
+      "CPU seconds under whatever load the machine had)\nwrote %s\n",
+      ro.W_mid, csv.string().c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,6 +280,15 @@ int main(int argc, char** argv) {
     app.add_option("--threads", threads, "impacts at once");
     app.add_flag("--reuse", reuse, "do not rerun a setting whose folder is complete");
     app.add_flag("--no-plot", no_plot, "no gnuplot figure");
+    ResolutionOptions ro;
+    app.add_option("--resolution", ro.across,
+                   "resolution convergence: spheres across the agglomerate, e.g. 6,8,10,13,16")
+        ->delimiter(',');
+    app.add_option("--res-dt-safety", ro.dt_safety, "resolution mode: fixed dt safety factor");
+    app.add_option("--res-repeats", ro.repeats, "resolution mode: fixed repeats per energy");
+    app.add_option("--res-mid", ro.W_mid, "resolution mode: energy W_m [J/kg] of P_mid");
+    app.add_option("--scale-check", ro.scale_check,
+                   "resolution mode: repeat this spheres-across row at 2x diameter and 2x R");
     CLI11_PARSE(app, argc, argv);
 
     std::vector<Setting> settings;
@@ -107,11 +298,16 @@ int main(int argc, char** argv) {
     for (const auto& p : presets) settings.push_back({p, p, p});
 
     const TomlDoc base_doc = load_toml(config);
+    const fs::path cache = fs::path(out) / "packings";
+    ensure_directory(cache);
+    if (!ro.across.empty()) {
+      ro.W_lo = W_lo;
+      ro.W_hi = W_hi;
+      return resolution_study(base_doc, ro, config, out, cache, threads, reuse);
+    }
     const pbm::MillConfig base_mill = pbm::load_mill_config(mill, {true, ""});
     const TomlDoc sdoc = load_toml(stressing_file);
     const Stressing stressing = read_stressing(TomlTable::root(sdoc).table("stressing"));
-    const fs::path cache = fs::path(out) / "packings";
-    ensure_directory(cache);
 
     std::vector<Row> rows;
     for (const Setting& st : settings) {
@@ -133,37 +329,10 @@ int main(int argc, char** argv) {
       r.dt_safety = c.impact.dt_safety;
       r.repeats = c.grid.repeats;
       r.energies = static_cast<int>(c.grid.W_m_J_per_kg.size());
-      const fs::path cpu_file = dir / "cpu.txt";
-      if (reuse && fs::exists(dir / "kernels.h5") && fs::exists(cpu_file)) {
-        std::ifstream in(cpu_file);
-        in >> r.packing_cpu_s >> r.impacts_cpu_s >> r.spheres;
-      } else {
-        fs::remove_all(dir);
-        prepare_campaign_dir(dir, campaign_record(c));
-        std::fprintf(stderr, "fidelity_study: %s: %d energies x %d repeats at R = %.4g um\n",
-                     st.name.c_str(), r.energies, r.repeats, r.radius_um);
-        // Warm-up: the source packing (generated once per radius and cached) and one impact.
-        const double t0 = process_cpu_s();
-        const dem::ImpactResult warm =
-            dem::run_impact(case_impact_spec(c, campaign_case(c.grid, 0), cache));
-        const double t1 = process_cpu_s();
-        r.spheres = warm.spheres;
-        CampaignRunOptions opt;
-        opt.threads = threads;
-        opt.progress = true;
-        run_campaign_cases(c.grid, dir, dem_case_runner(c, dir, cache), opt);
-        const double t2 = process_cpu_s();
-        r.impacts_cpu_s = t2 - t1;
-        // The warm-up's impact is one of the campaign's (case 0): its packing share is the rest.
-        r.packing_cpu_s =
-            std::max(0.0, (t1 - t0) - r.impacts_cpu_s / static_cast<double>(case_count(c.grid)));
-        CampaignKernelsOptions kopt;
-        kopt.plots = false;
-        extract_campaign_kernels(c, dir, kopt);
-        write_file_atomically(cpu_file, [&](std::ostream& o) {
-          o << r.packing_cpu_s << ' ' << r.impacts_cpu_s << ' ' << r.spheres << '\n';
-        });
-      }
+      const RunCost cost = run_timed_campaign(c, dir, cache, st.name, threads, reuse, true);
+      r.packing_cpu_s = cost.packing_cpu_s;
+      r.impacts_cpu_s = cost.impacts_cpu_s;
+      r.spheres = cost.spheres;
       // Rebuilt from the cases rather than read back from kernels.h5: read_kernels refuses a JK
       // fit with A > 1, which a coarse campaign can give (the kernels.h5 itself is written).
       const Kernels k = build_kernels(collect_outcomes(c.grid, dir), c.kernels_grid);
