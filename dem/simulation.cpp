@@ -373,7 +373,7 @@ std::size_t Simulation::contact_count() const {
 // ---------------------------------------------------------------- forces
 
 template <bool Moments, bool Friction, bool Viscous, bool Deform>
-void Simulation::compute_forces() {
+void Simulation::compute_forces(const SphereBlockFn& after) {
   const int nt = threads_;
   const std::size_t n = p_.size();
   const double dt = dt_run_;
@@ -520,8 +520,8 @@ void Simulation::compute_forces() {
 #pragma omp barrier
     // Deterministic reduction: thread 0 summed into p_.f directly, the others' buffers are
     // added in thread order for each sphere, each over its touched range only.
+    const auto [s0, s1] = block(n, tid);
     if (nt > 1) {
-      const auto [s0, s1] = block(n, tid);
       for (int t = 1; t < nt; ++t) {
         const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, touched_[t][0]);
         const std::ptrdiff_t hi = std::min<std::ptrdiff_t>(s1, touched_[t][1]);
@@ -533,6 +533,9 @@ void Simulation::compute_forces() {
         }
       }
     }
+    // The interaction forces on the spheres s0..s1 are complete: what only needs a sphere's own
+    // force (planes, integration) runs here, in the same parallel region.
+    after(tid, s0, s1);
   }
   if (find_touched) touched_valid_ = true;
   for (int t = 0; t < nt; ++t) {
@@ -546,92 +549,70 @@ void Simulation::compute_forces() {
 }
 
 template <bool Friction, bool Viscous>
-static void plane_contacts(Particles& p, Plane& pl, std::vector<Vec3>& shear,
+static void plane_contacts(Particles& p, const Plane& pl, std::vector<Vec3>& shear,
                            std::vector<double>& fn_store, std::vector<double>& fv_store,
-                           const Material& mat, double beta, double tphi, double dt, int nt,
-                           std::array<double, 8>* part, Vec3& plane_force, double& work,
-                           double& friction_J, double& viscous_J) {
-  const std::ptrdiff_t n = std::ptrdiff_t(p.size());
+                           const Material& mat, double beta, double tphi, double dt,
+                           std::ptrdiff_t s0, std::ptrdiff_t s1, std::array<double, 8>& part) {
   const double E = mat.young_Pa;
   const Vec3 nrm = pl.normal;
   const Vec3 V = pl.velocity_m_s;
-  // Per-thread partial sums combined in thread order (an OpenMP reduction's order is unspecified).
-#pragma omp parallel num_threads(nt) if (nt > 1)
-  {
-    double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
-#pragma omp for schedule(static)
-    for (std::ptrdiff_t q = 0; q < n; ++q) {
-      const double R = p.radius[q];
-      const double u = R - (p.x[q] - pl.point_m).dot(nrm);
-      if (u <= 0) {
-        fn_store[q] = 0;
-        shear[q].setZero();
-        if constexpr (Viscous) {
-          vi -= 0.5 * fv_store[q] * nrm.dot(p.v[q] - V) * dt;  // dashpot tail (see contact_law)
-          fv_store[q] = 0;
-        }
-        continue;
-      }
-      // The plane acts as a sphere of the same radius and modulus E_p (Yade convention).
-      const double kn = normal_stiffness(E, R, pl.young_Pa, R);
-      const double arm = R - 0.5 * u;
-      const Vec3 vrel = p.v[q] - arm * p.omega[q].cross(nrm) - V;  // sphere's contact point - plane
-      const double fn = kn * u;
-      fn_store[q] = fn;
-      Vec3 force = fn * nrm;  // on the sphere
-      if constexpr (Friction) {
-        const double ks = mat.stiffness_ratio * kn;
-        Vec3& fs = shear[q];
-        const Vec3 vt = vrel - nrm.dot(vrel) * nrm;
-        fs -= (ks * dt) * vt;
-        const double fmax = fn * tphi;
-        const double s2 = fs.squaredNorm();
-        if (s2 > fmax * fmax) {
-          const double s = std::sqrt(s2);
-          fr += (s - fmax) * fmax / ks;
-          fs *= fmax / s;
-        }
-        force += fs;
-        p.t[q] += (-arm * nrm).cross(fs);
-      }
-      if constexpr (Viscous) {
-        const double cn = viscous_coefficient(beta, p.mass[q], kn);
-        const double vn = nrm.dot(vrel);
-        force -= (cn * vn) * nrm;
-        vi += cn * vn * vn * dt;
-      }
-      p.f[q] += force;
-      fx -= force[0];
-      fy -= force[1];
-      fz -= force[2];
-      wk += force.dot(V) * dt;
-    }
-    part[omp_get_thread_num()] = {fx, fy, fz, wk, fr, vi, 0, 0};
-  }
   double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
-  for (int t = 0; t < nt; ++t) {
-    const auto& a = part[t];
-    fx += a[0];
-    fy += a[1];
-    fz += a[2];
-    wk += a[3];
-    fr += a[4];
-    vi += a[5];
+  for (std::ptrdiff_t q = s0; q < s1; ++q) {
+    const double R = p.radius[q];
+    const double u = R - (p.x[q] - pl.point_m).dot(nrm);
+    if (u <= 0) {
+      fn_store[q] = 0;
+      shear[q].setZero();
+      if constexpr (Viscous) {
+        vi -= 0.5 * fv_store[q] * nrm.dot(p.v[q] - V) * dt;  // dashpot tail (see contact_law)
+        fv_store[q] = 0;
+      }
+      continue;
+    }
+    // The plane acts as a sphere of the same radius and modulus E_p (Yade convention).
+    const double kn = normal_stiffness(E, R, pl.young_Pa, R);
+    const double arm = R - 0.5 * u;
+    const Vec3 vrel = p.v[q] - arm * p.omega[q].cross(nrm) - V;  // sphere's contact point - plane
+    const double fn = kn * u;
+    fn_store[q] = fn;
+    Vec3 force = fn * nrm;  // on the sphere
+    if constexpr (Friction) {
+      const double ks = mat.stiffness_ratio * kn;
+      Vec3& fs = shear[q];
+      const Vec3 vt = vrel - nrm.dot(vrel) * nrm;
+      fs -= (ks * dt) * vt;
+      const double fmax = fn * tphi;
+      const double s2 = fs.squaredNorm();
+      if (s2 > fmax * fmax) {
+        const double s = std::sqrt(s2);
+        fr += (s - fmax) * fmax / ks;
+        fs *= fmax / s;
+      }
+      force += fs;
+      p.t[q] += (-arm * nrm).cross(fs);
+    }
+    if constexpr (Viscous) {
+      const double cn = viscous_coefficient(beta, p.mass[q], kn);
+      const double vn = nrm.dot(vrel);
+      force -= (cn * vn) * nrm;
+      vi += cn * vn * vn * dt;
+    }
+    p.f[q] += force;
+    fx -= force[0];
+    fy -= force[1];
+    fz -= force[2];
+    wk += force.dot(V) * dt;
   }
-  plane_force = Vec3(fx, fy, fz);
-  work += wk;
-  friction_J += fr;
-  viscous_J += vi;
+  part = {fx, fy, fz, wk, fr, vi, 0, 0};
 }
 
-void Simulation::compute_planes() {
+void Simulation::planes_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const bool fr = mat_.friction_deg > 0, vis = beta_ > 0;
   const double dt = dt_run_, tphi = tan_phi();
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     auto call = [&](auto fn) {
-      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt,
-         threads_, partial_.data(), plane_force_[k], book_.work_by_planes,
-         book_.friction_dissipated, book_.viscous_dissipated);
+      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt, s0,
+         s1, plane_partial_[k][std::size_t(tid)]);
     };
     if (fr && vis)
       call(plane_contacts<true, true>);
@@ -644,59 +625,76 @@ void Simulation::compute_planes() {
   }
 }
 
+void Simulation::finish_planes() {
+  // Per-thread partial sums combined in thread order (an OpenMP reduction's order is unspecified).
+  for (std::size_t k = 0; k < planes_.size(); ++k) {
+    double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
+    for (const auto& a : plane_partial_[k]) {
+      fx += a[0];
+      fy += a[1];
+      fz += a[2];
+      wk += a[3];
+      fr += a[4];
+      vi += a[5];
+    }
+    plane_force_[k] = Vec3(fx, fy, fz);
+    book_.work_by_planes += wk;
+    book_.friction_dissipated += fr;
+    book_.viscous_dissipated += vi;
+  }
+}
+
 // ---------------------------------------------------------------- integration (MODEL §1.6)
 
 template <bool Cundall, bool Deform>
-void Simulation::integrate() {
-  const int nt = threads_;
-  const std::ptrdiff_t n = std::ptrdiff_t(p_.size());
+void Simulation::integrate_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const double dt = dt_run_;
   const double lambda = damping_;
   const Mat3 L = cell_ ? cell_->velocity_gradient() : Mat3::Zero();
-#pragma omp parallel num_threads(nt) if (nt > 1)
-  {
-    double kin = 0, damp = 0, fixed_w = 0;
-#pragma omp for schedule(static)
-    for (std::ptrdiff_t p = 0; p < n; ++p) {
-      Vec3& x = p_.x[p];
-      Vec3& v = p_.v[p];
-      Vec3& w = p_.omega[p];
-      const double m = p_.mass[p], I = p_.inertia[p];
-      if (p_.fixed[p]) {
-        fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
-        kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
-        x += v * dt;
-        continue;
-      }
-      Vec3 f = p_.f[p], t = p_.t[p];
-      const double im = p_.inv_mass[p], iI = p_.inv_inertia[p];
-      if constexpr (Cundall) {
-        // F <- F - λ·|F|·sign(v) per component on the fluctuating velocity at mid-step
-        // (Yade NewtonIntegrator::cundallDamping2nd).
-        Vec3 vf = v;
-        if constexpr (Deform) vf -= L * x;
-        const Vec3 f0 = f, t0 = t;
-        for (int a = 0; a < 3; ++a) {
-          f[a] -= lambda * std::abs(f0[a]) * sign(vf[a] + 0.5 * dt * f0[a] * im);
-          t[a] -= lambda * std::abs(t0[a]) * sign(w[a] + 0.5 * dt * t0[a] * iI);
-        }
-        const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
-        damp -= ((f - f0).dot(0.5 * (v + vn)) + (t - t0).dot(0.5 * (w + wn))) * dt;
-        kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
-        v = vn;
-        w = wn;
-      } else {
-        const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
-        kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
-        v = vn;
-        w = wn;
-      }
-      x += v * dt;
-    }
-    partial_[std::size_t(omp_get_thread_num())] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
-  }
   double kin = 0, damp = 0, fixed_w = 0;
-  for (int t = 0; t < nt; ++t) {
+  for (std::ptrdiff_t p = s0; p < s1; ++p) {
+    Vec3& x = p_.x[p];
+    Vec3& v = p_.v[p];
+    Vec3& w = p_.omega[p];
+    const double m = p_.mass[p], I = p_.inertia[p];
+    if (p_.fixed[p]) {
+      fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
+      kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
+      x += v * dt;
+      continue;
+    }
+    Vec3 f = p_.f[p], t = p_.t[p];
+    const double im = p_.inv_mass[p], iI = p_.inv_inertia[p];
+    if constexpr (Cundall) {
+      // F <- F - λ·|F|·sign(v) per component on the fluctuating velocity at mid-step
+      // (Yade NewtonIntegrator::cundallDamping2nd).
+      Vec3 vf = v;
+      if constexpr (Deform) vf -= L * x;
+      const Vec3 f0 = f, t0 = t;
+      for (int a = 0; a < 3; ++a) {
+        f[a] -= lambda * std::abs(f0[a]) * sign(vf[a] + 0.5 * dt * f0[a] * im);
+        t[a] -= lambda * std::abs(t0[a]) * sign(w[a] + 0.5 * dt * t0[a] * iI);
+      }
+      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+      damp -= ((f - f0).dot(0.5 * (v + vn)) + (t - t0).dot(0.5 * (w + wn))) * dt;
+      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+      v = vn;
+      w = wn;
+    } else {
+      const Vec3 vn = v + (dt * im) * f, wn = w + (dt * iI) * t;
+      kin += 0.125 * (m * (v + vn).squaredNorm() + I * (w + wn).squaredNorm());
+      v = vn;
+      w = wn;
+    }
+    x += v * dt;
+  }
+  partial_[std::size_t(tid)] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
+}
+
+void Simulation::finish_integrate() {
+  const double dt = dt_run_;
+  double kin = 0, damp = 0, fixed_w = 0;
+  for (int t = 0; t < threads_; ++t) {
     const auto& a = partial_[std::size_t(t)];
     kin += a[0];
     damp += a[1];
@@ -727,6 +725,7 @@ void Simulation::prepare_first_step() {
     plane_fn_[k].resize(n, 0.0);
     plane_fv_[k].resize(n, 0.0);
   }
+  plane_partial_.assign(planes_.size(), std::vector<std::array<double, 8>>(std::size_t(threads_)));
   if (cell_)
     for (double r : p_.radius) cell_->check_sphere_fits(r);
   scratch_.resize(std::size_t(threads_));
@@ -761,10 +760,28 @@ void Simulation::step() {
   const bool viscous = beta_ > 0;
   const int idx = (ft.moments ? 8 : 0) | (ft.friction ? 4 : 0) | (viscous ? 2 : 0) |
                   (ft.cell_deformation ? 1 : 0);
+  // Planes and integration run per sphere block inside the force region (compute_forces).
+  const bool cundall = damping_ > 0;
+  double planes_s = 0, integrate_s = 0;  // thread 0's share, for phase_seconds
+  const SphereBlockFn after = [&](int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
+    const auto t0 = Clock::now();
+    if (ft.planes) planes_block(tid, s0, s1);
+    const auto t1 = Clock::now();
+    if (cundall && ft.cell_deformation)
+      integrate_block<true, true>(tid, s0, s1);
+    else if (cundall)
+      integrate_block<true, false>(tid, s0, s1);
+    else
+      integrate_block<false, false>(tid, s0, s1);  // the fluctuating velocity only matters to damping
+    if (tid == 0) {
+      planes_s = std::chrono::duration<double>(t1 - t0).count();
+      integrate_s = std::chrono::duration<double>(Clock::now() - t1).count();
+    }
+  };
   switch (idx) {
-#define PULVIS_DEM_CASE(I)                                                \
-  case I:                                                                 \
-    compute_forces<bool((I)&8), bool((I)&4), bool((I)&2), bool((I)&1)>(); \
+#define PULVIS_DEM_CASE(I)                                                     \
+  case I:                                                                      \
+    compute_forces<bool((I)&8), bool((I)&4), bool((I)&2), bool((I)&1)>(after); \
     break;
     PULVIS_DEM_CASE(0)
     PULVIS_DEM_CASE(1)
@@ -784,20 +801,12 @@ void Simulation::step() {
     PULVIS_DEM_CASE(15)
 #undef PULVIS_DEM_CASE
   }
+  if (ft.planes) finish_planes();
+  finish_integrate();
   lap(phase_.forces);
-  if (ft.planes) {
-    compute_planes();
-    lap(phase_.planes);
-  }
-
-  const bool cundall = damping_ > 0;
-  if (cundall && ft.cell_deformation)
-    integrate<true, true>();
-  else if (cundall)
-    integrate<true, false>();
-  else
-    integrate<false, false>();  // the fluctuating velocity only matters to damping
-  lap(phase_.integrate);
+  phase_.forces -= planes_s + integrate_s;
+  phase_.planes += planes_s;
+  phase_.integrate += integrate_s;
 
   if (!book_started_) {
     // Energy at time 0 (state of this first force evaluation) minus what this step booked.

@@ -4,6 +4,7 @@
 // leapfrog integration with Cundall local damping, energy book, deterministic OpenMP.
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -148,14 +149,19 @@ class Simulation {
   void restore_state(const H5File& f, const std::string& group);
 
  private:
+  /// Called by every thread of the force region with its block of spheres [s0, s1) once their
+  /// interaction forces are complete.
+  using SphereBlockFn = std::function<void(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1)>;
   template <bool Moments, bool Friction, bool Viscous, bool Deform>
-  void compute_forces();
+  void compute_forces(const SphereBlockFn& after);
   template <bool Cundall, bool Deform>
-  void integrate();
+  void integrate_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1);
+  void finish_integrate();  ///< energy sums in thread order, planes and cell move
   void prepare_first_step();
   void rebuild_neighbors();
   void wrap_positions();
-  void compute_planes();
+  void planes_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1);
+  void finish_planes();  ///< plane forces and energies, partial sums in thread order
   double tan_phi() const;
 
   Particles p_;
@@ -166,6 +172,7 @@ class Simulation {
   std::vector<Vec3> plane_force_;
   std::vector<std::vector<Vec3>> plane_shear_;  // per plane, per sphere shear history
   std::vector<std::vector<double>> plane_fn_, plane_fv_;
+  std::vector<std::vector<std::array<double, 8>>> plane_partial_;  // per plane, per thread
 
   std::vector<Bond> bonds_;
   std::vector<Contact> contacts_;
