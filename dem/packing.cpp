@@ -352,7 +352,7 @@ Packing spatially_ordered(const Packing& p) {
     for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p.center_m[i][a]);
     r_mean += p.radius_m[i] / double(n);
   }
-  const double h = 4 * r_mean;  // two mean diameters
+  const double h = 2.4 * r_mean;  // the default interaction range 2·R + skin (0.4·R)
   auto bin = [&](std::size_t i, int a) { return std::floor((p.center_m[i][a] - lo[a]) / h); };
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), std::size_t(0));

@@ -97,8 +97,10 @@ double solid_fraction(const Packing& packing);
 /// bounding box when there is none); throws std::invalid_argument otherwise.
 Packing crop_sphere(const Packing& packing, double diameter_m, std::uint64_t seed);
 
-/// The same spheres reordered so that index ranges are compact in space: slabs two mean diameters
-/// thick along x, in each slab columns of that width along y, in each column by z. The engine's
+/// The same spheres reordered so that index ranges are compact in space: slabs 2.4 mean radii
+/// thick along x (the engine's default interaction range 2·R + skin, so a sphere's neighbours of
+/// higher index lie in its own slab or the next), in each slab columns of that width along y, in
+/// each column by z. The engine's
 /// threads take contiguous blocks of spheres, bonds and contacts (each sorted by sphere index),
 /// so in this order a thread works mostly on spheres of its own slab and the threads share
 /// only the spheres at the slab boundaries. A periodic box, if any, is kept.
