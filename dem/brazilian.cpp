@@ -218,8 +218,12 @@ BrazilianResult run_brazilian(const BrazilianSpec& spec, bool show_progress) {
   const double max_closure_m = spec.max_closure_rel * spec.diameter_m;
   const long max_steps = static_cast<long>(std::ceil(max_closure_m / closing_m_s / dt));
   // Forces averaged over blocks of steps: the record is smooth at the scale of the contact
-  // oscillations; blocks short enough to give about 1000 points up to the closure limit.
-  const long block = std::clamp<long>(max_steps / 1000, 1, 20);
+  // oscillations; blocks short enough to give about 1000 points per 1 % of D of closure. Tied
+  // to a fixed closure, not to the safety limit, so that raising the limit leaves the record
+  // (peak, stop) of a specimen that splits before it unchanged.
+  const long steps_per_percent =
+      static_cast<long>(std::ceil(0.01 * spec.diameter_m / closing_m_s / dt));
+  const long block = std::clamp<long>(steps_per_percent / 1000, 1, 20);
   Progress progress("brazilian", static_cast<double>(max_steps), "steps", show_progress);
   double acc = 0;
   double drop_closure = -1;  // closure at which the force fell below the stop fraction

@@ -45,8 +45,10 @@ struct BrazilianSpec {
   /// peak comes while one sphere touches a platen (closure ~0.03 % of D) otherwise stops after
   /// a closure too short for the platen to reach the next spheres.
   double stop_min_closure_rel = 0;
-  /// Safety limit: stop when the platens have closed by this fraction of D.
-  double max_closure_rel = 0.01;
+  /// Safety limit: stop when the platens have closed by this fraction of D. 0.03: the default
+  /// calibration of data/coal/shangwan_1-2.toml (20 across) needs more than 0.01 at
+  /// sigma_c = 24.5 MPa. It does not change the record of a specimen that splits before it.
+  double max_closure_rel = 0.03;
   /// Loading angle 2α of a flattened Brazilian disc (Wang et al. 2004, IJRMMS 41:245): spheres
   /// whose centre lies beyond |y| = (D/2)·cos α are removed, which leaves two flat faces of width
   /// D·sin α under the platens. 0 (default): the round disc. σ_t stays 2·F_max/(π·D·t).

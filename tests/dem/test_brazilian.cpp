@@ -138,6 +138,23 @@ TEST_CASE("brazilian: sigma_t increases with the bond strength", "[brazilian]") 
   }
 }
 
+TEST_CASE("brazilian: the closure limit does not change a specimen that splits before it",
+          "[brazilian]") {
+  // The safety limit only ends runs that have not split; the record (block-averaged forces,
+  // peak, stop) of a specimen that splits at a closure c must be the same for any limit > c.
+  BrazilianSpec s = fcc_disc_spec("brazilian_limit");
+  s.material.normal_cohesion_Pa = 1e6;
+  s.material.shear_cohesion_Pa = 0.5e6;
+  s.max_closure_rel = 0.01;  // splits at ~0.5 % (fcc_disc_spec)
+  const BrazilianResult a = run_brazilian(s);
+  REQUIRE(!a.reached_limit);
+  s.max_closure_rel = 0.05;
+  const BrazilianResult b = run_brazilian(s);
+  CHECK(a.steps == b.steps);
+  CHECK(a.peak_force_N == b.peak_force_N);
+  CHECK(a.force_N == b.force_N);
+}
+
 TEST_CASE("brazilian: same input, same threads -> identical record", "[brazilian]") {
   BrazilianSpec s = fcc_disc_spec("brazilian_repro");
   // One thread here (the multi-threaded rerun is in tests/apps/calibrate_impact_cli.sh): on a

@@ -175,7 +175,7 @@ TEST_CASE("brazilian config: coal file, presets and bad input", "[scene_config][
   CHECK_THAT(brazilian_error_of(base + "[brazilian]\nflat_loading_angle_deg = 90\n"),
              Catch::Matchers::Contains("brazilian.flat_loading_angle_deg"));
   CHECK(c.specimen.stop_min_closure_rel == 0);  // off by default
-  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nstop_min_closure_rel = 0.02\n"),
+  CHECK_THAT(brazilian_error_of(base + "[brazilian]\nstop_min_closure_rel = 0.03\n"),
              Catch::Matchers::Contains("brazilian.stop_min_closure_rel"));  // >= max_closure_rel
 }
 
