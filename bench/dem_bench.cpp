@@ -75,7 +75,8 @@ int main(int argc, char** argv) {
                  "agglomerate from this packing CSV (x_m,y_m,z_m,radius_m, cropped to 4000 "
                  "spheres) instead of a jittered lattice");
   app.add_option("--skin", skin_radii,
-                 "Verlet skin in sphere radii (default: the engine's, 0.4 radii)");
+                 "Verlet skin in sphere radii (default: the engine's, 0.4 radii)")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
   Material mat = bench_material();
