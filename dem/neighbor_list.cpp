@@ -211,6 +211,11 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   };
   const double lim2 = 0.25 * budget * budget;
   double d2max = 0;
+  if (cell) {  // no bounding box needed: the periodic test stops at max|δ|
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : d2max)
+    for (std::ptrdiff_t p = 0; p < n; ++p) d2max = std::max(d2max, delta(p).squaredNorm());
+    return d2max > lim2;
+  }
   double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) \
     reduction(max : d2max, hi[:3]) reduction(min : lo[:3])
@@ -223,7 +228,6 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
     }
   }
   if (d2max <= lim2) return false;
-  if (cell) return true;
   const Vec3 c(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]));
   double e2max = 0;
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : e2max)
