@@ -65,6 +65,7 @@ int main(int argc, char** argv) {
   double damping = 0, restitution = 1;
   std::string packing_csv;
   double skin_radii = 0;
+  int chunks = 0;
   app.add_option("--scene", scene, "fcc | agglomerate")
       ->check(CLI::IsMember({"fcc", "agglomerate"}));
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
@@ -76,6 +77,10 @@ int main(int argc, char** argv) {
                  "spheres) instead of a jittered lattice");
   app.add_option("--skin", skin_radii,
                  "Verlet skin in sphere radii (default: the engine's, 0.4 radii)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--chunks", chunks,
+                 "interaction chunks per thread that the threads share out (default: the "
+                 "engine's, 4)")
       ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
@@ -132,6 +137,7 @@ int main(int argc, char** argv) {
   }
   sim->set_threads(threads);
   if (skin_radii > 0) sim->set_skin(skin_radii * kR);
+  if (chunks > 0) sim->set_chunks_per_thread(chunks);
   sim->step();  // neighbour list and first forces outside the timing
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();

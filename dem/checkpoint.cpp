@@ -152,6 +152,7 @@ void Simulation::save_state(H5File& f, const std::string& g) const {
   f.set_attr(g, "nlist_skin_m", ns.skin_m);
   f.set_attr(g, "nlist_max_cutoff_m", ns.max_cutoff_m);
   f.set_attr(g, "nlist_builds", static_cast<std::int64_t>(ns.builds));
+  f.write(g + "/nlist_translation_hint", flat(std::vector<Vec3>{ns.translation_hint}), {1, 3});
 
   f.set_attr(g, "periodic", std::int64_t{cell_ ? 1 : 0});
   if (cell_) {
@@ -230,7 +231,7 @@ void Simulation::restore_state(const H5File& f, const std::string& g) {
     const auto cd =
         read_table(f, g + "/contact_doubles", ci.size() / kContactInts, kContactDoubles);
     contacts_.assign(ci.size() / kContactInts, Contact{});
-    touched_valid_ = false;
+    chunks_valid_ = false;
     for (std::size_t q = 0; q < contacts_.size(); ++q) {
       Contact& c = contacts_[q];
       const std::int64_t* I = &ci[q * kContactInts];
@@ -268,6 +269,9 @@ void Simulation::restore_state(const H5File& f, const std::string& g) {
     ns.skin_m = f.attr_double(g, "nlist_skin_m");
     ns.max_cutoff_m = f.attr_double(g, "nlist_max_cutoff_m");
     ns.builds = static_cast<std::size_t>(f.attr_int(g, "nlist_builds"));
+    // Absent in checkpoints of pulvis before 2026-12-16: zero, as after a build.
+    if (f.exists(g + "/nlist_translation_hint"))
+      ns.translation_hint = vec3s(read_table(f, g + "/nlist_translation_hint", 1, 3))[0];
     nlist_.restore(std::move(ns));
   }
   if (cell_) {
@@ -299,12 +303,8 @@ void Simulation::restore_state(const H5File& f, const std::string& g) {
   // Per-step scratch as prepare_first_step leaves it (it is rebuilt from scratch every step);
   // prepare_first_step itself is not called, since it would force a neighbour-list rebuild
   // that the uninterrupted run does not do.
-  scratch_.assign(std::size_t(threads_), ThreadScratch{});
-  partial_.assign(std::size_t(threads_), std::array<double, 8>{});
-  for (std::size_t t = 1; t < scratch_.size(); ++t) {
-    scratch_[t].f.resize(n);
-    scratch_[t].t.resize(n);
-  }
+  chunks_valid_ = false;
+  prepared_threads_ = threads_;
 }
 
 // ---------------------------------------------------------------- the bed

@@ -27,9 +27,18 @@ inline int floor_div(int a, int n) {
 std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                      const PeriodicCell* cell, double factor, double extra_m,
                                      int threads) {
-  const std::size_t n = x.size();
   std::vector<NeighborPair> out;
-  if (n < 2) return out;
+  PairSearchScratch scratch;
+  find_pairs(x, radius, cell, factor, extra_m, threads, out, scratch);
+  return out;
+}
+
+void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                const PeriodicCell* cell, double factor, double extra_m, int threads,
+                std::vector<NeighborPair>& out, PairSearchScratch& scratch) {
+  const std::size_t n = x.size();
+  out.clear();
+  if (n < 2) return;
   const double r_max = *std::max_element(radius.begin(), radius.end());
   const double cut_max = factor * 2.0 * r_max + extra_m;
 
@@ -38,7 +47,8 @@ std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vect
   Mat3 to_unit;  // x -> unit-cube coordinates
   Vec3 origin = Vec3::Zero();
   Vec3 width;  // perpendicular width of the unit cube's image per axis
-  std::vector<Vec3i> wrap(n, Vec3i::Zero());
+  std::vector<Vec3i>& wrap = scratch.wrap;
+  wrap.assign(n, Vec3i::Zero());
   if (cell) {
     to_unit = cell->H_inv();
     width = cell->perpendicular_widths_m();
@@ -71,8 +81,11 @@ std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vect
     if (!cell) reach[a] = 1;  // open: bins are at least cut_max thick
   }
   const std::size_t nbins = std::size_t(nb[0]) * nb[1] * nb[2];
-  std::vector<std::array<int, 3>> bin_of(n);
-  std::vector<std::uint32_t> start(nbins + 1, 0), order(n);
+  std::vector<std::array<int, 3>>& bin_of = scratch.bin_of;
+  std::vector<std::uint32_t>&start = scratch.start, &order = scratch.order, &fill = scratch.fill;
+  bin_of.resize(n);
+  start.assign(nbins + 1, 0);
+  order.resize(n);
   for (std::size_t p = 0; p < n; ++p) {
     Vec3 s = to_unit * (x[p] - origin);
     for (int a = 0; a < 3; ++a) {
@@ -87,7 +100,7 @@ std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vect
   }
   for (std::size_t b = 0; b < nbins; ++b) start[b + 1] += start[b];
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    fill.assign(start.begin(), start.end() - 1);
     for (std::size_t p = 0; p < n; ++p)
       order[fill[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]]++] =
           std::uint32_t(p);
@@ -140,25 +153,40 @@ std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vect
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
   if (nt == 1) {
     scan(0, n, out);
-    return out;
+    return;
   }
-  std::vector<std::vector<NeighborPair>> part(static_cast<std::size_t>(nt));
+  // The spheres are cut into 8 blocks per thread, which the threads take as they come free (a
+  // slower core takes fewer); each block scans into its own kept buffer and the buffers are
+  // copied into place in block order, so the list does not depend on who scanned what.
+  const std::size_t K = 8 * std::size_t(nt);
+  scratch.part.resize(K);
 #pragma omp parallel num_threads(nt)
   {
-    const std::size_t t = std::size_t(omp_get_thread_num());
-    scan(n * t / std::size_t(nt), n * (t + 1) / std::size_t(nt), part[t]);
+#pragma omp for schedule(dynamic, 1)
+    for (std::size_t c = 0; c < K; ++c) {
+      scratch.part[c].clear();
+      scan(n * c / K, n * (c + 1) / K, scratch.part[c]);
+    }
+#pragma omp single
+    {
+      std::size_t total = 0;
+      for (const auto& pt : scratch.part) total += pt.size();
+      out.resize(total);
+    }
+#pragma omp for schedule(static)
+    for (std::size_t c = 0; c < K; ++c) {
+      std::size_t off = 0;
+      for (std::size_t u = 0; u < c; ++u) off += scratch.part[u].size();
+      std::copy(scratch.part[c].begin(), scratch.part[c].end(), out.begin() + std::ptrdiff_t(off));
+    }
   }
-  std::size_t total = 0;
-  for (const auto& pt : part) total += pt.size();
-  out.reserve(total);
-  for (const auto& pt : part) out.insert(out.end(), pt.begin(), pt.end());
-  return out;
 }
 
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,
                          const PeriodicCell* cell, int threads) {
-  pairs_ = find_pairs(x, radius, cell, 1.0, skin_m_, threads);
+  find_pairs(x, radius, cell, 1.0, skin_m_, threads, pairs_, scratch_);
   x_build_ = x;
+  translation_hint_ = Vec3::Zero();
   H_build_ = cell ? cell->H() : Mat3::Identity();
   H_build_inv_ = cell ? cell->H_inv() : Mat3::Identity();
   max_cutoff_m_ =
@@ -185,7 +213,7 @@ void NeighborList::derive_affine_fit() {
 }
 
 bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell,
-                                 int threads) const {
+                                 int threads) {
   if (x.size() != x_build_.size()) return true;
   // A pair separation r = A·r_build + δ_j - δ_i with A = H·H_build⁻¹ the affine map of the cell
   // and δ the displacement relative to it, so |r| - |r_build| <= ||A - I||·|r_build| + 2·max|δ|.
@@ -199,11 +227,13 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   const double budget = skin_m_ - strain * max_cutoff_m_;
   if (budget <= 0) return true;
   // The bound only needs max |δ_j - δ_i| over pairs, which a common translation c of all
-  // spheres leaves unchanged: 2·max|δ - c| bounds it for any c. First c = 0 (one pass); when
-  // that fails, c = the centre of the displacements' bounding box, which discounts the motion
-  // of an agglomerate in flight as a whole. Only min and max are reduced: the answer does not
-  // depend on the order, hence not on the thread count. Periodic cells keep c = 0: positions are
-  // wrapped at rebuilds only, and a rebuild every skin/2 of drift keeps them near the cell.
+  // spheres leaves unchanged: 2·max|δ - c| bounds it for any c. First c = the hint, the centre
+  // of the displacements' bounding box at the previous check (zero after a build), in the same
+  // pass that finds the box; an agglomerate in flight moves little in one step, so this pass
+  // usually settles it. When it fails, c = the centre of the current box. Only min and max are
+  // reduced: the answer does not depend on the order, hence not on the thread count. Periodic
+  // cells keep c = 0: positions are wrapped at rebuilds only, and a rebuild every skin/2 of
+  // drift keeps them near the cell.
   const std::ptrdiff_t n = std::ptrdiff_t(x.size());
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
   auto delta = [&](std::ptrdiff_t p) -> Vec3 {
@@ -216,19 +246,27 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
     for (std::ptrdiff_t p = 0; p < n; ++p) d2max = std::max(d2max, delta(p).squaredNorm());
     return d2max > lim2;
   }
-  double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+  const Vec3 hint = translation_hint_;
+  // Scalar reductions (not array sections): the loop stays in registers and vectorises.
+  double lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL, hz = -HUGE_VAL;
+  const Vec3* xp = x.data();
+  const Vec3* xb = x_build_.data();
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) \
-    reduction(max : d2max, hi[:3]) reduction(min : lo[:3])
+    reduction(max : d2max, hx, hy, hz) reduction(min : lx, ly, lz)
   for (std::ptrdiff_t p = 0; p < n; ++p) {
-    const Vec3 d = delta(p);
-    d2max = std::max(d2max, d.squaredNorm());
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], d[a]);
-      hi[a] = std::max(hi[a], d[a]);
-    }
+    const double dx = xp[p][0] - xb[p][0], dy = xp[p][1] - xb[p][1], dz = xp[p][2] - xb[p][2];
+    const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
+    d2max = std::max(d2max, ex * ex + ey * ey + ez * ez);
+    lx = std::min(lx, dx);
+    ly = std::min(ly, dy);
+    lz = std::min(lz, dz);
+    hx = std::max(hx, dx);
+    hy = std::max(hy, dy);
+    hz = std::max(hz, dz);
   }
+  const Vec3 c(0.5 * (lx + hx), 0.5 * (ly + hy), 0.5 * (lz + hz));
+  translation_hint_ = c;
   if (d2max <= lim2) return false;
-  const Vec3 c(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]));
   double e2max = 0;
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : e2max)
   for (std::ptrdiff_t p = 0; p < n; ++p) e2max = std::max(e2max, (delta(p) - c).squaredNorm());

@@ -3,6 +3,7 @@
 // cell the bins are laid out in fractional coordinates of H, so a sheared or compressed cell is
 // searched exactly (Lees-Edwards through the deformed cell); PeriodicCell::reduce keeps H
 // compact at large strain.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -24,6 +25,17 @@ struct NeighborPair {
 std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                      const PeriodicCell* cell, double factor, double extra_m,
                                      int threads = 1);
+/// Buffers find_pairs reuses from call to call (no allocation, no page faults per rebuild).
+struct PairSearchScratch {
+  std::vector<Vec3i> wrap;
+  std::vector<std::array<int, 3>> bin_of;
+  std::vector<std::uint32_t> start, order, fill;
+  std::vector<std::vector<NeighborPair>> part;  // per thread
+};
+/// The same into `out` (overwritten; its capacity is kept).
+void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                const PeriodicCell* cell, double factor, double extra_m, int threads,
+                std::vector<NeighborPair>& out, PairSearchScratch& scratch);
 
 class NeighborList {
  public:
@@ -41,7 +53,9 @@ class NeighborList {
   /// exceeds the skin. The affine motion is the cell's in a periodic scene and, in an open
   /// scene, the least-squares fit of the displacements (a flying, spreading agglomerate moves
   /// nearly affinely); see neighbor_list.cpp.
-  bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell, int threads = 1) const;
+  /// Remembers the centre of the displacements' bounding box as the translation to try first at
+  /// the next check (open scenes), so it is not const; the answer does not depend on the hint.
+  bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell, int threads = 1);
   std::size_t builds() const { return builds_; }
 
   /// Everything build() records, for exact checkpoints (dem/checkpoint.cpp).
@@ -52,9 +66,11 @@ class NeighborList {
     Mat3 H_build = Mat3::Identity(), H_build_inv = Mat3::Identity();
     double max_cutoff_m = 0;
     std::size_t builds = 0;
+    Vec3 translation_hint = Vec3::Zero();
   };
   State state() const {
-    return {skin_m_, pairs_, x_build_, H_build_, H_build_inv_, max_cutoff_m_, builds_};
+    return {skin_m_,       pairs_,  x_build_,         H_build_, H_build_inv_,
+            max_cutoff_m_, builds_, translation_hint_};
   }
   void restore(State s) {
     skin_m_ = s.skin_m;
@@ -64,6 +80,7 @@ class NeighborList {
     H_build_inv_ = s.H_build_inv;
     max_cutoff_m_ = s.max_cutoff_m;
     builds_ = s.builds;
+    translation_hint_ = s.translation_hint;
     derive_affine_fit();
   }
 
@@ -74,6 +91,7 @@ class NeighborList {
 
   double skin_m_;
   std::vector<NeighborPair> pairs_;
+  PairSearchScratch scratch_;
   std::vector<Vec3> x_build_;
   Mat3 H_build_inv_ = Mat3::Identity();
   Mat3 H_build_ = Mat3::Identity();
@@ -82,6 +100,7 @@ class NeighborList {
   Vec3 xb_mean_ = Vec3::Zero();
   Mat3 xb_moment_inv_ = Mat3::Zero();
   bool affine_fit_ = false;
+  Vec3 translation_hint_ = Vec3::Zero();  // open scenes: see needs_rebuild
 };
 
 }  // namespace pulvis::dem

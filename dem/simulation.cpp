@@ -48,7 +48,6 @@ Simulation::Simulation(Particles particles, Material material, BondOptions bond_
   if (cell_)
     for (double r : p_.radius) cell_->check_sphere_fits(r);
   beta_ = damping_ratio_from_restitution(mat_.restitution);
-  scratch_.resize(1);
 }
 
 const PeriodicCell& Simulation::cell() const {
@@ -104,6 +103,13 @@ void Simulation::set_skin(double skin_m) {
 void Simulation::set_threads(int n) {
   if (n < 1) throw std::invalid_argument("set_threads: need at least one thread");
   threads_ = n;
+  chunks_valid_ = false;
+}
+
+void Simulation::set_chunks_per_thread(int k) {
+  if (k < 1) throw std::invalid_argument("set_chunks_per_thread: need at least one chunk");
+  chunks_per_thread_ = k;
+  chunks_valid_ = false;
 }
 
 double Simulation::tan_phi() const {
@@ -151,7 +157,7 @@ std::size_t Simulation::create_bonds() {
     bonds_.push_back(b);
   }
   need_rebuild_ = true;
-  touched_valid_ = false;
+  chunks_valid_ = false;
   return bonds_.size();
 }
 
@@ -256,6 +262,7 @@ void Simulation::wrap_positions() {
   for (auto& c : contacts_) c.k += e[c.j] - e[c.i];
 }
 
+
 void Simulation::rebuild_neighbors() {
   if (cell_) {
     const Mat3i u_inv = cell_->reduce();
@@ -319,7 +326,6 @@ void Simulation::rebuild_neighbors() {
     std::size_t ih = std::size_t(
         std::lower_bound(hist.begin(), hist.end(), Hist{first, Vec3::Zero(), 0, 0}, hist_less) -
         hist.begin());
-    dst.reserve(dst.size() + (hi - lo));
     for (std::size_t q = lo; q < hi; ++q) {
       const NeighborPair& pr = pairs[q];
       const Key key = key_of(pr.i, pr.j, pr.k);
@@ -342,25 +348,40 @@ void Simulation::rebuild_neighbors() {
       dst.push_back(c);
     }
   };
-  contacts_.clear();
-  const int nt = std::clamp(int(pairs.size() / 4096), 1, threads_);
+  const int nt = std::clamp(int(pairs.size() / 16384), 1, threads_);
   if (nt == 1) {
+    contacts_.clear();
     make_contacts(0, pairs.size(), contacts_);
   } else {
-    std::vector<std::vector<Contact>> part(static_cast<std::size_t>(nt));
+    // Blocks of the pair list taken by the threads as they come free, each merged into its
+    // own kept buffer; the buffers are copied into place in block order.
+    const std::size_t K = 8 * std::size_t(nt), m = pairs.size();
+    contact_parts_.resize(K);
 #pragma omp parallel num_threads(nt)
     {
-      const std::size_t t = std::size_t(omp_get_thread_num()), m = pairs.size();
-      make_contacts(m * t / std::size_t(nt), m * (t + 1) / std::size_t(nt), part[t]);
+#pragma omp for schedule(dynamic, 1)
+      for (std::size_t c = 0; c < K; ++c) {
+        contact_parts_[c].clear();
+        make_contacts(m * c / K, m * (c + 1) / K, contact_parts_[c]);
+      }
+#pragma omp single
+      {
+        std::size_t total = 0;
+        for (const auto& pt : contact_parts_) total += pt.size();
+        contacts_.resize(total);
+      }
+#pragma omp for schedule(static)
+      for (std::size_t c = 0; c < K; ++c) {
+        std::size_t off = 0;
+        for (std::size_t u = 0; u < c; ++u) off += contact_parts_[u].size();
+        std::copy(contact_parts_[c].begin(), contact_parts_[c].end(),
+                  contacts_.begin() + std::ptrdiff_t(off));
+      }
     }
-    std::size_t total = 0;
-    for (const auto& pt : part) total += pt.size();
-    contacts_.reserve(total);
-    for (const auto& pt : part) contacts_.insert(contacts_.end(), pt.begin(), pt.end());
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;
-  touched_valid_ = false;
+  chunks_valid_ = false;
 }
 
 std::size_t Simulation::contact_count() const {
@@ -371,6 +392,74 @@ std::size_t Simulation::contact_count() const {
 }
 
 // ---------------------------------------------------------------- forces
+
+void Simulation::plan_chunks() {
+  const int nt = threads_;
+  const std::size_t n = p_.size();
+  auto block = [](std::size_t count, int c, int K) {
+    return std::pair<std::size_t, std::size_t>(count * std::size_t(c) / std::size_t(K),
+                                               count * std::size_t(c + 1) / std::size_t(K));
+  };
+  int K = nt == 1 ? 1 : chunks_per_thread_ * nt;
+  std::size_t total = 0;
+  for (;;) {
+    chunks_.assign(std::size_t(K), Chunk{});
+    total = 0;
+    for (int c = 0; c < K; ++c) {
+      std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
+      const auto [b0, b1] = block(bonds_.size(), c, K);
+      for (std::size_t q = b0; q < b1; ++q) {
+        lo = std::min(lo, bonds_[q].i);
+        hi = std::max(hi, bonds_[q].j + 1);
+      }
+      const auto [c0, c1] = block(contacts_.size(), c, K);
+      for (std::size_t q = c0; q < c1; ++q) {
+        lo = std::min(lo, contacts_[q].i);
+        hi = std::max(hi, contacts_[q].j + 1);
+      }
+      Chunk& ch = chunks_[std::size_t(c)];
+      if (lo < hi) {
+        ch.lo = lo;
+        ch.hi = hi;
+      }
+      ch.off = total;
+      if (c > 0) total += std::size_t(ch.hi - ch.lo);  // chunk 0 sums into the spheres
+    }
+    if (K <= std::max(nt, 1) || total <= 3 * n) break;
+    K = std::max(nt, K / 2);
+  }
+  if (K > 1) {
+    chunk_f_.resize(total);
+    chunk_t_.resize(total);
+  }
+  if (claims_size_ < std::size_t(K)) {
+    claims_ = std::make_unique<Claim[]>(std::size_t(K));
+    claims_size_ = std::size_t(K);
+  }
+  partial_.assign(std::size_t(K), std::array<double, 8>{});
+  plane_partial_.assign(planes_.size(), std::vector<std::array<double, 8>>(std::size_t(K)));
+  chunks_valid_ = true;
+}
+
+template <class Fn>
+void Simulation::for_each_claimed(int tid, int nt, int K, std::int64_t stamp, Fn&& fn) {
+  // exchange is atomic, so each chunk runs once; the data a chunk writes is published to the
+  // other threads by the barrier that follows the sharing-out.
+  auto claim = [&](int c) {
+    return claims_[std::size_t(c)].stamp.exchange(stamp, std::memory_order_relaxed) != stamp;
+  };
+  for (int c = K * tid / nt; c < K * (tid + 1) / nt; ++c)
+    if (claim(c)) fn(c);
+  for (int d = 1; d < nt; ++d) {
+    const int u = (tid + d) % nt;
+    // Thread u goes forwards through its run and tries every chunk of it, so once a chunk of
+    // the run is taken, the ones before it are taken or will be by u.
+    for (int c = K * (u + 1) / nt - 1; c >= K * u / nt; --c) {
+      if (!claim(c)) break;
+      fn(c);
+    }
+  }
+}
 
 template <bool Moments, bool Friction, bool Viscous, bool Deform>
 void Simulation::compute_forces(const SphereBlockFn& after) {
@@ -389,57 +478,37 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
   const double now = time_s_;
   Bond* bonds = bonds_.data();
   Contact* contacts = contacts_.data();
+  if (!chunks_valid_) plan_chunks();
+  const int K = int(chunks_.size());
 
-  // Thread t takes the contiguous blocks [count·t/nt, count·(t+1)/nt) of the bonds and of the
-  // contacts (both sorted by sphere index) and owns the spheres [n·t/nt, n·(t+1)/nt). Thread 0
-  // sums into p_.f directly, the others into their own buffers, which are cleared and reduced
-  // only over the range their blocks touch: in a spatial order (spatially_ordered) the threads
-  // then share only the spheres at block boundaries.
-  auto block = [nt](std::size_t count, int t) {
-    return std::pair<std::ptrdiff_t, std::ptrdiff_t>(std::ptrdiff_t(count * t / nt),
-                                                     std::ptrdiff_t(count * (t + 1) / nt));
-  };
-  const bool find_touched = nt > 1 && (!touched_valid_ || touched_.size() != std::size_t(nt));
-  if (find_touched) touched_.assign(std::size_t(nt), {0, 0});
-
-#pragma omp parallel num_threads(nt) if (nt > 1)
-  {
-    const int tid = omp_get_thread_num();
-    ThreadScratch& sc = scratch_[tid];
-    Vec3* F = tid == 0 ? p_.f.data() : sc.f.data();
-    Vec3* T = tid == 0 ? p_.t.data() : sc.t.data();
-    const auto [b0, b1] = block(bonds_.size(), tid);
-    const auto [c0, c1] = block(contacts_.size(), tid);
-    if (nt == 1) {
+  // Chunk c: the bonds and contacts [count·c/K, count·(c+1)/K), summed into its buffer
+  // segment (sphere i at F[i - lo]), or straight into the spheres when it is the only chunk.
+  auto run_chunk = [&](int cidx) {
+    Chunk& ch = chunks_[std::size_t(cidx)];
+    Vec3 *F, *T;
+    std::ptrdiff_t shift = 0;
+    if (cidx == 0) {
+      F = p_.f.data();
+      T = p_.t.data();
       std::fill(F, F + n, Vec3::Zero());
       std::fill(T, T + n, Vec3::Zero());
     } else {
-      if (find_touched) {
-        std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
-        for (std::ptrdiff_t q = b0; q < b1; ++q) {
-          lo = std::min(lo, bonds[q].i);
-          hi = std::max(hi, bonds[q].j + 1);
-        }
-        for (std::ptrdiff_t q = c0; q < c1; ++q) {
-          lo = std::min(lo, contacts[q].i);
-          hi = std::max(hi, contacts[q].j + 1);
-        }
-        touched_[tid] = lo < hi ? std::array<std::int32_t, 2>{lo, hi}
-                                : std::array<std::int32_t, 2>{0, 0};
-      }
-      const auto [s0, s1] = block(n, tid);
-      std::fill(p_.f.data() + s0, p_.f.data() + s1, Vec3::Zero());
-      std::fill(p_.t.data() + s0, p_.t.data() + s1, Vec3::Zero());
-      if (tid > 0) {
-        const auto [lo, hi] = touched_[tid];
-        std::fill(F + lo, F + hi, Vec3::Zero());
-        std::fill(T + lo, T + hi, Vec3::Zero());
-      }
+      F = chunk_f_.data() + ch.off;
+      T = chunk_t_.data() + ch.off;
+      shift = ch.lo;
+      std::fill(F, F + (ch.hi - ch.lo), Vec3::Zero());
+      std::fill(T, T + (ch.hi - ch.lo), Vec3::Zero());
     }
+    const std::ptrdiff_t b0 = std::ptrdiff_t(bonds_.size() * std::size_t(cidx) / std::size_t(K));
+    const std::ptrdiff_t b1 =
+        std::ptrdiff_t(bonds_.size() * std::size_t(cidx + 1) / std::size_t(K));
+    const std::ptrdiff_t c0 =
+        std::ptrdiff_t(contacts_.size() * std::size_t(cidx) / std::size_t(K));
+    const std::ptrdiff_t c1 =
+        std::ptrdiff_t(contacts_.size() * std::size_t(cidx + 1) / std::size_t(K));
     KernelEnergy ke;
     double released = 0, cell_work = 0;
-    sc.events.clear();
-#pragma omp barrier
+    ch.events.clear();
 
     // One sweep over bonds, one over contacts, both through `sweep`: the pair vector with its
     // image shift and mean-flow jump, the record's own handling of an ended interaction
@@ -464,12 +533,12 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         if (apart(c, d2, r, vj - v[i])) continue;
         const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
         const auto [force, moment] = act(c, g);
-        F[i] -= force;
-        F[j] += force;
+        F[i - shift] -= force;
+        F[j - shift] += force;
         if constexpr (WithTorque) {
           const Vec3 nxf = g.n.cross(force);
-          T[i] -= g.arm_i_m * nxf + moment;
-          T[j] += moment - g.arm_j_m * nxf;
+          T[i - shift] -= g.arm_i_m * nxf + moment;
+          T[j - shift] += moment - g.arm_j_m * nxf;
         }
         if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
       }
@@ -493,7 +562,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
           if (st.broke != BreakMode::none) {
             released += st.released_J;
-            sc.events.push_back({now, b.i, b.j, st.broke});
+            ch.events.push_back({now, b.i, b.j, st.broke});
           }
           return Load{st.force_on_j, Moments ? st.moment_on_j : Vec3::Zero()};
         });
@@ -513,38 +582,49 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         [&](Contact& c, const PairGeometry& g) {
           return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
         });
-    sc.friction_J = ke.friction_J;
-    sc.viscous_J = ke.viscous_J;
-    sc.released_J = released;
-    sc.cell_J = cell_work;
-#pragma omp barrier
-    // Deterministic reduction: thread 0 summed into p_.f directly, the others' buffers are
-    // added in thread order for each sphere, each over its touched range only.
-    const auto [s0, s1] = block(n, tid);
-    if (nt > 1) {
-      for (int t = 1; t < nt; ++t) {
-        const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, touched_[t][0]);
-        const std::ptrdiff_t hi = std::min<std::ptrdiff_t>(s1, touched_[t][1]);
-        const Vec3* Ft = scratch_[t].f.data();
-        const Vec3* Tt = scratch_[t].t.data();
+    ch.friction_J = ke.friction_J;
+    ch.viscous_J = ke.viscous_J;
+    ch.released_J = released;
+    ch.cell_J = cell_work;
+  };
+
+  if (K == 1) {
+    run_chunk(0);
+    after(0, 0, 0, std::ptrdiff_t(n));
+  } else {
+    // Sphere block c adds to what chunk 0 summed into it the segments that cover it, in chunk
+    // order, and then runs what only needs a sphere's own force (planes, integration).
+    auto finish_block = [&](int tid, int c) {
+      const std::ptrdiff_t s0 = std::ptrdiff_t(n * std::size_t(c) / std::size_t(K));
+      const std::ptrdiff_t s1 = std::ptrdiff_t(n * std::size_t(c + 1) / std::size_t(K));
+      for (std::size_t q = 1; q < chunks_.size(); ++q) {
+        const Chunk& ch = chunks_[q];
+        const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, ch.lo);
+        const std::ptrdiff_t hi = std::min<std::ptrdiff_t>(s1, ch.hi);
+        const Vec3* Fc = chunk_f_.data() + ch.off;
+        const Vec3* Tc = chunk_t_.data() + ch.off;
         for (std::ptrdiff_t p = lo; p < hi; ++p) {
-          p_.f[p] += Ft[p];
-          p_.t[p] += Tt[p];
+          p_.f[std::size_t(p)] += Fc[p - ch.lo];
+          p_.t[std::size_t(p)] += Tc[p - ch.lo];
         }
       }
+      after(tid, c, s0, s1);
+    };
+    const std::int64_t stamp_forces = ++claim_stamp_, stamp_spheres = ++claim_stamp_;
+#pragma omp parallel num_threads(nt)
+    {
+      const int tid = omp_get_thread_num();
+      for_each_claimed(tid, nt, K, stamp_forces, run_chunk);
+#pragma omp barrier
+      for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
     }
-    // The interaction forces on the spheres s0..s1 are complete: what only needs a sphere's own
-    // force (planes, integration) runs here, in the same parallel region.
-    after(tid, s0, s1);
   }
-  if (find_touched) touched_valid_ = true;
-  for (int t = 0; t < nt; ++t) {
-    const ThreadScratch& sc = scratch_[t];
-    book_.friction_dissipated += sc.friction_J;
-    book_.viscous_dissipated += sc.viscous_J;
-    book_.bond_released += sc.released_J;
-    book_.work_by_cell += sc.cell_J;
-    broken_.insert(broken_.end(), sc.events.begin(), sc.events.end());
+  for (const Chunk& ch : chunks_) {
+    book_.friction_dissipated += ch.friction_J;
+    book_.viscous_dissipated += ch.viscous_J;
+    book_.bond_released += ch.released_J;
+    book_.work_by_cell += ch.cell_J;
+    broken_.insert(broken_.end(), ch.events.begin(), ch.events.end());
   }
 }
 
@@ -606,13 +686,13 @@ static void plane_contacts(Particles& p, const Plane& pl, std::vector<Vec3>& she
   part = {fx, fy, fz, wk, fr, vi, 0, 0};
 }
 
-void Simulation::planes_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
+void Simulation::planes_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const bool fr = mat_.friction_deg > 0, vis = beta_ > 0;
   const double dt = dt_run_, tphi = tan_phi();
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     auto call = [&](auto fn) {
       fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt, s0,
-         s1, plane_partial_[k][std::size_t(tid)]);
+         s1, plane_partial_[k][std::size_t(slot)]);
     };
     if (fr && vis)
       call(plane_contacts<true, true>);
@@ -626,7 +706,7 @@ void Simulation::planes_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
 }
 
 void Simulation::finish_planes() {
-  // Per-thread partial sums combined in thread order (an OpenMP reduction's order is unspecified).
+  // Per-block partial sums combined in block order (an OpenMP reduction's order is unspecified).
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     double fx = 0, fy = 0, fz = 0, wk = 0, fr = 0, vi = 0;
     for (const auto& a : plane_partial_[k]) {
@@ -647,7 +727,7 @@ void Simulation::finish_planes() {
 // ---------------------------------------------------------------- integration (MODEL §1.6)
 
 template <bool Cundall, bool Deform>
-void Simulation::integrate_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
+void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const double dt = dt_run_;
   const double lambda = damping_;
   const Mat3 L = cell_ ? cell_->velocity_gradient() : Mat3::Zero();
@@ -688,14 +768,13 @@ void Simulation::integrate_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) 
     }
     x += v * dt;
   }
-  partial_[std::size_t(tid)] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
+  partial_[std::size_t(slot)] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
 }
 
 void Simulation::finish_integrate() {
   const double dt = dt_run_;
   double kin = 0, damp = 0, fixed_w = 0;
-  for (int t = 0; t < threads_; ++t) {
-    const auto& a = partial_[std::size_t(t)];
+  for (const auto& a : partial_) {
     kin += a[0];
     damp += a[1];
     fixed_w += a[2];
@@ -725,22 +804,17 @@ void Simulation::prepare_first_step() {
     plane_fn_[k].resize(n, 0.0);
     plane_fv_[k].resize(n, 0.0);
   }
-  plane_partial_.assign(planes_.size(), std::vector<std::array<double, 8>>(std::size_t(threads_)));
   if (cell_)
     for (double r : p_.radius) cell_->check_sphere_fits(r);
-  scratch_.resize(std::size_t(threads_));
-  partial_.assign(std::size_t(threads_), std::array<double, 8>{});
-  for (std::size_t t = 1; t < scratch_.size(); ++t) {
-    scratch_[t].f.resize(n);
-    scratch_[t].t.resize(n);
-  }
+  chunks_valid_ = false;  // sizes the per-block sums for these planes and threads
+  prepared_threads_ = threads_;
   if (p_.f.size() != n) throw std::logic_error("Particles arrays of different lengths");
   need_rebuild_ = true;
 }
 
 void Simulation::step() {
   if (steps_ == 0 || dt_dirty_ || p_.size() != n_at_build_ ||
-      scratch_.size() != std::size_t(threads_))
+      prepared_threads_ != threads_)
     prepare_first_step();
   const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
   using Clock = std::chrono::steady_clock;
@@ -763,19 +837,19 @@ void Simulation::step() {
   // Planes and integration run per sphere block inside the force region (compute_forces).
   const bool cundall = damping_ > 0;
   double planes_s = 0, integrate_s = 0;  // thread 0's share, for phase_seconds
-  const SphereBlockFn after = [&](int tid, std::ptrdiff_t s0, std::ptrdiff_t s1) {
+  const SphereBlockFn after = [&](int tid, int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
     const auto t0 = Clock::now();
-    if (ft.planes) planes_block(tid, s0, s1);
+    if (ft.planes) planes_block(slot, s0, s1);
     const auto t1 = Clock::now();
     if (cundall && ft.cell_deformation)
-      integrate_block<true, true>(tid, s0, s1);
+      integrate_block<true, true>(slot, s0, s1);
     else if (cundall)
-      integrate_block<true, false>(tid, s0, s1);
+      integrate_block<true, false>(slot, s0, s1);
     else
-      integrate_block<false, false>(tid, s0, s1);  // the fluctuating velocity only matters to damping
+      integrate_block<false, false>(slot, s0, s1);  // the fluctuating velocity only matters to damping
     if (tid == 0) {
-      planes_s = std::chrono::duration<double>(t1 - t0).count();
-      integrate_s = std::chrono::duration<double>(Clock::now() - t1).count();
+      planes_s += std::chrono::duration<double>(t1 - t0).count();
+      integrate_s += std::chrono::duration<double>(Clock::now() - t1).count();
     }
   };
   switch (idx) {

@@ -3,8 +3,11 @@
 // frictional contacts found by a Verlet list, rigid planes, optional periodic (deforming) cell,
 // leapfrog integration with Cundall local damping, energy book, deterministic OpenMP.
 #include <array>
+#include <atomic>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -90,6 +93,10 @@ class Simulation {
   /// bit-identical results.
   void set_threads(int n);
   int threads() const { return threads_; }
+  /// Chunks of interactions per thread that the threads share out (>= 1, default 4; with one
+  /// thread there is always one). More chunks balance unequal cores better and cost more
+  /// buffer traffic. Results depend on it (summation order) as on the thread count.
+  void set_chunks_per_thread(int k);
 
   // ---- bonds (MODEL §1.4) ----
   /// Bonds every pair with d <= γ_int·(R_i + R_j), once; throws std::logic_error if called again
@@ -149,19 +156,25 @@ class Simulation {
   void restore_state(const H5File& f, const std::string& group);
 
  private:
-  /// Called by every thread of the force region with its block of spheres [s0, s1) once their
-  /// interaction forces are complete.
-  using SphereBlockFn = std::function<void(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1)>;
+  /// Called in the force region for each block `slot` of spheres [s0, s1) once their
+  /// interaction forces are complete; `tid` is the calling thread (for timing only).
+  using SphereBlockFn =
+      std::function<void(int tid, int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)>;
   template <bool Moments, bool Friction, bool Viscous, bool Deform>
   void compute_forces(const SphereBlockFn& after);
   template <bool Cundall, bool Deform>
-  void integrate_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1);
-  void finish_integrate();  ///< energy sums in thread order, planes and cell move
+  void integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1);
+  void finish_integrate();  ///< energy sums in block order, planes and cell move
+  void plan_chunks();       ///< chunks_ and their buffer segments for the current lists
+  /// Runs fn(c) once for every chunk c < K, each claimed by exactly one thread: thread tid first
+  /// takes its own run [K·tid/nt, K·(tid+1)/nt) forwards, then steals the others' from their ends.
+  template <class Fn>
+  void for_each_claimed(int tid, int nt, int K, std::int64_t stamp, Fn&& fn);
   void prepare_first_step();
   void rebuild_neighbors();
   void wrap_positions();
-  void planes_block(int tid, std::ptrdiff_t s0, std::ptrdiff_t s1);
-  void finish_planes();  ///< plane forces and energies, partial sums in thread order
+  void planes_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1);
+  void finish_planes();  ///< plane forces and energies, partial sums in block order
   double tan_phi() const;
 
   Particles p_;
@@ -172,10 +185,11 @@ class Simulation {
   std::vector<Vec3> plane_force_;
   std::vector<std::vector<Vec3>> plane_shear_;  // per plane, per sphere shear history
   std::vector<std::vector<double>> plane_fn_, plane_fv_;
-  std::vector<std::vector<std::array<double, 8>>> plane_partial_;  // per plane, per thread
+  std::vector<std::vector<std::array<double, 8>>> plane_partial_;  // per plane, per block
 
   std::vector<Bond> bonds_;
   std::vector<Contact> contacts_;
+  std::vector<std::vector<Contact>> contact_parts_;  // rebuild buffers per thread (kept)
   std::vector<BrokenBond> broken_;
   NeighborList nlist_;
   bool bonds_created_ = false;
@@ -191,20 +205,36 @@ class Simulation {
   double time_s_ = 0;
   std::size_t steps_ = 0;
   int threads_ = 1;
+  int prepared_threads_ = 0;  // threads_ when prepare_first_step last ran
 
-  // Per-thread accumulators (force buffers for threads > 0, energy and events).
-  struct ThreadScratch {
-    std::vector<Vec3> f, t;
+  // The work split of compute_forces. With one thread there is one chunk, summed straight into
+  // the spheres' forces. With nt > 1 threads the bonds and the contacts (both sorted by sphere
+  // index) are cut into K = chunks_per_thread_·nt chunks [count·c/K, count·(c+1)/K) and the
+  // spheres into K blocks [n·c/K, n·(c+1)/K); threads claim chunks (for_each_claimed), so a
+  // faster core takes more of them. Chunk 0 sums straight into the spheres' forces (zeroed
+  // first), every other chunk c into its own segment of chunk_f_/chunk_t_, which covers the
+  // sphere range [lo, hi) its records touch; once all are done, each sphere adds the segments
+  // that cover it in chunk order: the result does not depend on which thread ran which chunk
+  // (bit-identical for a given thread count). In a spatial order (spatially_ordered) the
+  // segments overlap only near chunk boundaries; a plan whose segments add up to more than 3·n
+  // spheres (periodic images join distant indices) uses fewer chunks.
+  struct Chunk {
+    std::int32_t lo = 0, hi = 0;  // sphere range of the records
+    std::size_t off = 0;          // segment start in chunk_f_, chunk_t_
     double friction_J = 0, viscous_J = 0, released_J = 0, cell_J = 0;
     std::vector<BrokenBond> events;
   };
-  std::vector<ThreadScratch> scratch_;
-  std::vector<std::array<double, 8>> partial_;  // per-thread sums of the particle loops
-  // Per thread, the sphere index range [lo, hi) its blocks of bonds and contacts touch: its
-  // force buffer is cleared and reduced over that range only. Invalid whenever the bond or
-  // contact list changes (create_bonds, rebuild_neighbors, restore_state).
-  std::vector<std::array<std::int32_t, 2>> touched_;
-  bool touched_valid_ = false;
+  struct alignas(64) Claim {
+    std::atomic<std::int64_t> stamp{-1};
+  };
+  std::vector<Chunk> chunks_;
+  std::vector<Vec3> chunk_f_, chunk_t_;
+  std::unique_ptr<Claim[]> claims_;
+  std::size_t claims_size_ = 0;
+  std::int64_t claim_stamp_ = 0;
+  int chunks_per_thread_ = 4;
+  bool chunks_valid_ = false;  // false whenever the bond or contact list changes
+  std::vector<std::array<double, 8>> partial_;  // per sphere block: sums of the particle loops
   EnergyBook book_;
   bool book_started_ = false;
   PhaseSeconds phase_;

@@ -277,6 +277,32 @@ TEST_CASE("same input and thread count give bit-identical results", "[dem][repro
   }
 }
 
+// With several threads the interactions are cut into K = chunks per thread × threads chunks
+// that the threads claim as they come free; the sums must depend on K only, never on which
+// thread ran which chunk. So 2, 3 and 4 threads sharing the same 12 chunks (oversubscribed on a
+// small machine: the claiming then varies from run to run) must give bit-identical trajectories,
+// while 10 chunks (another summation order) must not: the check can fail.
+TEST_CASE("forces depend on the chunk count, not on which thread ran which chunk",
+          "[dem][reproducibility]") {
+  auto run = [](int threads, int per_thread) {
+    Simulation s = impact_scene(8.0, 0.7, threads);
+    s.set_chunks_per_thread(per_thread);
+    s.run(700);
+    return s;
+  };
+  const Simulation a = run(2, 6), b = run(3, 4), c = run(4, 3), d = run(2, 5);
+  const auto& xa = a.particles().x;
+  REQUIRE(a.bond_count() < impact_scene(8.0, 0.7, 1).bond_count());  // bonds broke
+  for (const Simulation* o : {&b, &c}) {
+    const auto& xo = o->particles().x;
+    REQUIRE(xo.size() == xa.size());
+    CHECK(std::memcmp(xa.data(), xo.data(), xa.size() * sizeof(Vec3)) == 0);
+    CHECK(o->broken_bond_events().size() == a.broken_bond_events().size());
+    CHECK(o->energy().friction_dissipated == a.energy().friction_dissipated);
+  }
+  CHECK(std::memcmp(xa.data(), d.particles().x.data(), xa.size() * sizeof(Vec3)) != 0);
+}
+
 TEST_CASE("unstable time steps and oversized spheres are refused", "[dem][refusal]") {
   Particles p;
   p.add_sphere(Vec3::Zero(), kR, kRho);
