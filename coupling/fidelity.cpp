@@ -39,9 +39,9 @@ dem::FidelityDefaults bed_fidelity_defaults(const std::string& name, const std::
                                             const std::string& key) {
   // The bed table of coupling/fidelity.hpp and README; names as the campaign's.
   static const std::vector<dem::FidelityDefaults> presets = {
-      {"fast", 6, 0.5, 8},
-      {"balanced", 8, 0.4, 12},
-      {"accurate", 12, 0.25, 24},
+      {"fast", 6, 0.5, 8, ""},
+      {"balanced", 8, 0.4, 12, ""},
+      {"accurate", 12, 0.25, 24, ""},
   };
   for (const auto& p : presets)
     if (p.name == name) return p;

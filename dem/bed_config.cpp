@@ -31,10 +31,13 @@ int read_int(const TomlTable& t, const std::string& key, int fallback, int lo, i
 BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
                         FidelityRecord* record) {
   FidelityRecord rec;
-  if (preset) rec.preset = preset->name;
+  if (preset) {
+    rec.preset = preset->name;
+    rec.source = preset->source;
+  }
   const TomlTable root = TomlTable::root(doc);
-  root.check_keys({"name", "description", "material_file", "material", "bond", "agglomerates",
-                   "feed", "bed", "loading", "run", "study", "output"});
+  root.check_keys({"name", "description", "fidelity", "material_file", "material", "bond",
+                   "agglomerates", "feed", "bed", "loading", "run", "study", "output"});
   BedSpec s;
   {
     const auto mb = read_scene_material(doc);

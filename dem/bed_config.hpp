@@ -8,10 +8,12 @@
 namespace pulvis::dem {
 
 /// Tables: [material] | material_file, [bond], [agglomerates], [feed], [bed], [loading], [run]
-/// (and [study], read by the program, ignored here). pulvis::InputError on bad input. PRESET
-/// (may be null) fills agglomerates.spheres_across (sphere radius = smallest feed size / (2 n);
-/// not applied with a packing_file), run.dt_safety and bed.agglomerates where the config leaves
-/// them out; RECORD (may be null) gets where each came from.
+/// (and [study], read by the program, ignored here); pulvis::InputError on bad input. The
+/// top-level `fidelity` (a preset name) is allowed and left to the caller, who turns it into
+/// PRESET (apps/calibrate_breakage, coupling/fidelity.hpp: the dem layer has no preset tables).
+/// PRESET (may be null) fills agglomerates.spheres_across (sphere radius = smallest feed size /
+/// (2 n); not applied with a packing_file), run.dt_safety and bed.agglomerates where the config
+/// leaves them out; RECORD (may be null) gets where each came from.
 BedSpec read_bed_config(const pulvis::TomlDoc& doc, const FidelityDefaults* preset = nullptr,
                         FidelityRecord* record = nullptr);
 

@@ -16,6 +16,7 @@ void write_fidelity_json(std::ostream& o, const FidelityRecord& r) {
     o << "],\n";
   };
   o << "  \"fidelity\": " << json_string(r.preset) << ",\n";
+  o << "  \"fidelity_source\": " << json_string(r.source) << ",\n";
   list("fidelity_from_preset", r.from_preset);
   list("fidelity_from_config", r.from_config);
   list("fidelity_not_applied", r.not_applied);

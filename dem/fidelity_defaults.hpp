@@ -1,8 +1,9 @@
 #pragma once
-// What a fidelity preset (`calibrate_breakage impact|bed --fidelity NAME`; the preset tables are
-// coupling/fidelity.hpp and README "Fidelity presets") puts in place of the knobs a scene file
-// leaves out, and the record of where each knob came from (summary.json). The dem layer only
-// applies the numbers: explicit keys of the scene always win.
+// What a fidelity preset (`calibrate_breakage impact|bed --fidelity NAME`, or the scene's
+// top-level key `fidelity = "NAME"`; the preset tables are coupling/fidelity.hpp and README
+// "Fidelity presets") puts in place of the knobs a scene file leaves out, and the record of where
+// each knob came from (summary.json). The dem layer only applies the numbers (the caller turns
+// the name into numbers): explicit keys of the scene always win.
 #include <ostream>
 #include <string>
 #include <vector>
@@ -16,11 +17,15 @@ struct FidelityDefaults {
   double spheres_across = 0;
   double dt_safety = 0;  ///< run.dt_safety; 0 = not set
   int agglomerates = 0;  ///< bed.agglomerates (beds only); 0 = not set
+  /// Where the name came from: "--fidelity" (command line, wins over the key) or "config" (the
+  /// scene's top-level `fidelity` key); "" = not said.
+  std::string source;
 };
 
 /// Where each knob of a preset came from, by config key (e.g. "run.dt_safety").
 struct FidelityRecord {
   std::string preset;  ///< "" = no preset
+  std::string source;  ///< FidelityDefaults::source of the preset
   std::vector<std::string> from_preset;
   std::vector<std::string> from_config;  ///< keys the preset has that the scene set (they win)
   std::vector<std::string> not_applied;  ///< e.g. spheres_across with a packing file
@@ -37,7 +42,8 @@ struct FidelityRecord {
 };
 
 /// The record as summary.json members, each line `  "key": value,` (a trailing comma after
-/// the last): fidelity, fidelity_from_preset, fidelity_from_config, fidelity_not_applied.
+/// the last): fidelity, fidelity_source, fidelity_from_preset, fidelity_from_config,
+/// fidelity_not_applied.
 void write_fidelity_json(std::ostream& o, const FidelityRecord& r);
 
 }  // namespace pulvis::dem

@@ -29,9 +29,11 @@ struct MaterialAndBond {
 MaterialAndBond read_scene_material(const pulvis::TomlDoc& doc);
 
 /// Tables [material] | material_file, [bond], [agglomerate], [impact], [run]; see
-/// data/scenes/impact_plane.toml for every key. PRESET (may be null) fills agglomerate
-/// spheres_across (-> sphere_radius_um) and run.dt_safety where the scene leaves them out
-/// (spheres_across is not applied to a `packing = "..."` file); RECORD (may be null) gets where
+/// data/scenes/impact_plane.toml for every key. The top-level `fidelity` (a preset name) is
+/// allowed and left to the caller, who turns it into PRESET (apps/calibrate_breakage,
+/// coupling/fidelity.hpp: the dem layer has no preset tables). PRESET (may be null) fills
+/// agglomerate spheres_across (-> sphere_radius_um) and run.dt_safety where the scene leaves them
+/// out (spheres_across is not applied to a `packing = "..."` file); RECORD (may be null) gets where
 /// each came from.
 ImpactSpec read_impact_scene(const pulvis::TomlDoc& doc, const FidelityDefaults* preset = nullptr,
                              FidelityRecord* record = nullptr);

@@ -91,8 +91,8 @@ double broken_rate_per_strain(const dem::BedResult& r) {
 }
 
 int run_bed_command(const BedArgs& a) {
-  const std::optional<dem::FidelityDefaults> preset = bed_defaults_of_fidelity(a.fidelity);
   const TomlDoc doc = load_toml(a.config);
+  const std::optional<dem::FidelityDefaults> preset = bed_defaults_of_fidelity(a.fidelity, doc);
   dem::FidelityRecord fidelity;
   dem::BedSpec spec = dem::read_bed_config(doc, preset ? &*preset : nullptr, &fidelity);
   if (a.threads > 0) spec.threads = a.threads;
@@ -232,9 +232,11 @@ void register_bed(CLI::App& app, Action& run) {
                   "impact campaign folder (its cases/) whose breakage-probability fit to compare "
                   "with, for campaigns without kernels.h5 (t10 not resolved)")
       ->excludes(sub->get_option("--impact-kernels"));
-  add_fidelity_option(sub, args->fidelity,
-                      "[agglomerates] spheres_across of the smallest feed size, run.dt_safety and "
-                      "bed.agglomerates (README \"Fidelity presets\")");
+  add_fidelity_option(
+      sub, args->fidelity,
+      "[agglomerates] spheres_across of the smallest feed size, run.dt_safety and "
+      "bed.agglomerates (README \"Fidelity presets\"); wins over the config's top-level "
+      "key fidelity = \"NAME\"");
   sub->add_flag("--study", args->study, "also run the operating-parameter study of [study]");
   sub->add_flag("--quiet", args->quiet, "no progress line");
   sub->add_option("--stop-after-steps", args->stop_after_steps,

@@ -17,15 +17,37 @@ std::string brazilian_preset_of_fidelity(const std::string& fidelity) {
   return name == "balanced" ? "default" : name;
 }
 
-std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& fidelity) {
-  if (fidelity.empty()) return std::nullopt;
-  return coupling::impact_fidelity_defaults(
-      coupling::campaign_fidelity(fidelity, "(command line)", "--fidelity"));
+namespace {
+/// The preset name and where it is from: the command line wins over the scene's key.
+struct FidelityChoice {
+  std::string name, file, key, source;
+};
+std::optional<FidelityChoice> choose_fidelity(const std::string& cli, const TomlDoc& doc) {
+  if (!cli.empty()) return FidelityChoice{cli, "(command line)", "--fidelity", "--fidelity"};
+  const TomlTable root = TomlTable::root(doc);
+  if (auto name = root.optional_string("fidelity"))
+    return FidelityChoice{*name, doc.file, root.key_path("fidelity"), "config"};
+  return std::nullopt;
+}
+}  // namespace
+
+std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& cli,
+                                                                 const TomlDoc& doc) {
+  const auto c = choose_fidelity(cli, doc);
+  if (!c) return std::nullopt;
+  dem::FidelityDefaults d =
+      coupling::impact_fidelity_defaults(coupling::campaign_fidelity(c->name, c->file, c->key));
+  d.source = c->source;
+  return d;
 }
 
-std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& fidelity) {
-  if (fidelity.empty()) return std::nullopt;
-  return coupling::bed_fidelity_defaults(fidelity, "(command line)", "--fidelity");
+std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& cli,
+                                                              const TomlDoc& doc) {
+  const auto c = choose_fidelity(cli, doc);
+  if (!c) return std::nullopt;
+  dem::FidelityDefaults d = coupling::bed_fidelity_defaults(c->name, c->file, c->key);
+  d.source = c->source;
+  return d;
 }
 
 std::string fidelity_note(const dem::FidelityRecord& r) {
@@ -35,7 +57,11 @@ std::string fidelity_note(const dem::FidelityRecord& r) {
     for (const auto& x : v) out += (out.empty() ? "" : ", ") + x;
     return out.empty() ? std::string("none") : out;
   };
-  std::string s = "fidelity preset " + r.preset + "; from the preset: " + join(r.from_preset) +
+  const std::string from = r.source == "config"       ? " (from the config key fidelity)"
+                           : r.source == "--fidelity" ? " (from --fidelity)"
+                                                      : "";
+  std::string s = "fidelity preset " + r.preset + from +
+                  "; from the preset: " + join(r.from_preset) +
                   "; from the config (wins over the preset): " + join(r.from_config);
   if (!r.not_applied.empty())
     s += "; not applied (packing file used as it is): " + join(r.not_applied);

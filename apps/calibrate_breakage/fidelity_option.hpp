@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "common/toml_util.hpp"
 #include "dem/fidelity_defaults.hpp"
 
 namespace pulvis::apps {
@@ -18,13 +19,18 @@ void add_fidelity_option(CLI::App* sub, std::string& target, const std::string& 
 /// accurate -> "accurate"; "" -> "". An unknown name is an InputError naming --fidelity.
 std::string brazilian_preset_of_fidelity(const std::string& fidelity);
 
-/// The knobs --fidelity NAME sets on one impact scene (the campaign preset's spheres_across and
-/// dt_safety) or on a bed (coupling/fidelity.hpp, bed table); std::nullopt for "". An unknown
-/// name is an InputError naming --fidelity.
-std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& fidelity);
-std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& fidelity);
+/// The knobs a preset sets on one impact scene (the campaign preset's spheres_across and
+/// dt_safety) or on a bed (coupling/fidelity.hpp, bed table). The preset is CLI (--fidelity NAME)
+/// if given, else the top-level key `fidelity = "NAME"` of DOC (as a campaign's [campaign]
+/// fidelity: the command line wins over the key, and the key is then not read); std::nullopt for
+/// neither. An unknown name is an InputError naming --fidelity, or DOC's file and key `fidelity`.
+std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& cli,
+                                                                 const TomlDoc& doc);
+std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& cli,
+                                                              const TomlDoc& doc);
 
-/// "fidelity preset NAME; from the preset: ...; from the config (wins over the preset): ...",
+/// "fidelity preset NAME (from --fidelity|the config key fidelity); from the preset: ...; from
+/// the config (wins over the preset): ...",
 /// with "; not applied: ..." when some knob did not apply; "" without a preset.
 std::string fidelity_note(const dem::FidelityRecord& r);
 

@@ -38,14 +38,15 @@ void register_impact(CLI::App& app, Action& run) {
                   "[agglomerate] packing_cache_dir, else $PULVIS_PACKING_CACHE, else none)");
   sub->add_option("--snapshot-every", args->snapshot_every, "steps between snapshots (0: ~20)");
   add_fidelity_option(sub, args->fidelity,
-                      "[agglomerate] spheres_across and run.dt_safety of the campaign preset");
+                      "[agglomerate] spheres_across and run.dt_safety of the campaign preset; "
+                      "wins over the scene's top-level key fidelity = \"NAME\"");
   sub->add_flag("--no-snapshots", args->no_snapshots, "do not write HDF5/XDMF snapshots");
   sub->add_flag("--quiet", args->quiet, "no progress line");
   sub->callback([&run, args] {
     run = [args]() -> int {
-      const std::optional<dem::FidelityDefaults> preset =
-          impact_defaults_of_fidelity(args->fidelity);
       const TomlDoc doc = load_toml(args->scene);
+      const std::optional<dem::FidelityDefaults> preset =
+          impact_defaults_of_fidelity(args->fidelity, doc);
       dem::FidelityRecord fidelity;
       dem::ImpactSpec spec = dem::read_impact_scene(doc, preset ? &*preset : nullptr, &fidelity);
       if (!args->packing_cache.empty())
