@@ -12,16 +12,7 @@ fail=0
 
 base() {  # a valid scene; $1 replaces the [bed] table, $2 the [feed] table
   cat <<TOML
-[material]
-young_Pa = 1e8
-stiffness_ratio = 0.46
-density_kg_m3 = 1350
-friction_deg = 30
-normal_cohesion_Pa = 1e6
-shear_cohesion_Pa = 5e5
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+$(material_table bed)
 [agglomerates]
 packing_file = "$WORK/pack.csv"
 $2

@@ -9,6 +9,7 @@ SRC="$2"
 T=$(mktemp -d "${TMPDIR:-/tmp}/pulvis_brazilian_cli.XXXXXX")
 trap 'rm -rf "$T"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$SRC/tests/apps/lib/fixtures.sh"
 
 # FCC disc of 100 um spheres, 1.6 mm across (8 spheres), 0.6 mm thick, axis z.
 /usr/bin/python3 - "$T/disc.csv" <<'PY'
@@ -31,16 +32,7 @@ name = "test coal"
 [measured]
 tensile_strength_Pa = $2
 hgi = 55
-[material]
-young_Pa = 1e9
-stiffness_ratio = 0.4
-density_kg_m3 = 1300
-friction_deg = 30
-normal_cohesion_Pa = 2e6
-shear_cohesion_Pa = 1e6
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+$(material_table impact 1e9)
 [brazilian]
 disc_file = "disc.csv"
 diameter_mm = 1.6

@@ -15,16 +15,7 @@ sed 's/,radius_m$/,r_m/; s/,[^,]*$//' "$T/agg.csv" > "$T/agg_nocol.csv"
 
 scene() {  # scene FILE [extra material line] [dt_safety]
   cat > "$1" <<TOML
-[material]
-young_Pa = ${3:-2e9}
-stiffness_ratio = 0.4
-density_kg_m3 = 1300
-friction_deg = 30
-normal_cohesion_Pa = 2e6
-shear_cohesion_Pa = 1e6
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+$(material_table impact "${3:-}")
 $2
 [agglomerate]
 packing = "${5:-agg.csv}"

@@ -37,16 +37,7 @@ fcc_agglomerate_csv "$T/agg.csv"
 impact_scene() {  # FILE [run-table line] [top-level line]
   cat > "$1" <<TOML
 ${3:-}
-[material]
-young_Pa = 2e9
-stiffness_ratio = 0.4
-density_kg_m3 = 1300
-friction_deg = 30
-normal_cohesion_Pa = 2e6
-shear_cohesion_Pa = 1e6
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+$(material_table impact)
 [agglomerate]
 packing = "agg.csv"
 [impact]
@@ -147,16 +138,7 @@ cubic_bed_packing_csv "$T/pack.csv"
 bed_scene() {  # FILE [bed-table lines] [run-table lines] [top-level lines]
   cat > "$1" <<TOML
 ${4:-}
-[material]
-young_Pa = 1e8
-stiffness_ratio = 0.46
-density_kg_m3 = 1350
-friction_deg = 30
-normal_cohesion_Pa = 1e6
-shear_cohesion_Pa = 5e5
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+$(material_table bed)
 [agglomerates]
 packing_file = "$T/pack.csv"
 [feed]

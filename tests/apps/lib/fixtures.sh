@@ -1,4 +1,5 @@
-# Packing files shared by the CLI tests (sourced; not a test itself: ctest runs tests/apps/*.sh).
+# Packing files and [material] tables shared by the CLI tests (sourced; not a test itself:
+# ctest runs tests/apps/*.sh).
 
 # fcc_agglomerate_csv FILE: FCC agglomerate of 100 um spheres, 1.2 mm across (a lattice, so a
 # test does not depend on the packing generator).
@@ -27,4 +28,29 @@ cubic_bed_packing_csv() {
     awk 'BEGIN { for (i = 0; i < 10; i++) for (j = 0; j < 10; j++) for (k = 0; k < 10; k++)
       printf "%.6e,%.6e,%.6e,0.0001\n", (2*i+1)*1e-4, (2*j+1)*1e-4, (2*k+1)*1e-4 }'
   } > "$1"
+}
+
+# material_table impact|bed [YOUNG_PA]: a [material] table (every key of dem::read_material) on
+# stdout, for a scene's here-document. impact: the stiff coal-like spheres of the impact and
+# Brazilian tests (E = 2e9 Pa unless YOUNG_PA is given); bed: the soft spheres of the bed tests
+# (E = 1e8 Pa unless given: a coarse time step, so a bed runs in seconds).
+material_table() {
+  local E ks rho sn ss
+  case "$1" in
+    impact) E=2e9 ks=0.4 rho=1300 sn=2e6 ss=1e6 ;;
+    bed) E=1e8 ks=0.46 rho=1350 sn=1e6 ss=5e5 ;;
+    *) echo "material_table: unknown kind '$1' (impact|bed)" >&2; return 1 ;;
+  esac
+  cat <<TOML
+[material]
+young_Pa = ${2:-$E}
+stiffness_ratio = $ks
+density_kg_m3 = $rho
+friction_deg = 30
+normal_cohesion_Pa = $sn
+shear_cohesion_Pa = $ss
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+TOML
 }
