@@ -102,10 +102,21 @@ double max_along(const Agglomerate& a, const Vec3& n) {
 // Seed offset of the second crop of a pair: any large odd constant gives an independent crop.
 constexpr std::uint64_t kSecondCropSeed = 0x9E3779B97F4A7C15ULL;
 
-/// True when no two touching spheres of different fragments (or a fragment and the plane) are
-/// still approaching: the fragments' centre-of-mass velocities decide (MODEL §1.11 "separate").
-bool fragments_separate(const Simulation& sim, const std::vector<int>& id, bool plane) {
+/// True when the impact is over (MODEL §1.11 "separate"): the target no longer pushes (no sphere
+/// touches the plane; of a pair, no contact between the two agglomerates carries load), and no
+/// two touching spheres of different fragments are still approaching (the fragments'
+/// centre-of-mass velocities decide). A fragment touching the target must not be let go just
+/// because its centre of mass has turned: a soft agglomerate at maximum compression is at rest
+/// with the impact's energy stored in its springs, and may still break on unloading.
+/// SPHERES_FIRST: spheres [0, SPHERES_FIRST) are the first agglomerate (a pair).
+bool fragments_separate(const Simulation& sim, const std::vector<int>& id, bool plane,
+                        std::size_t spheres_first) {
   const Particles& p = sim.particles();
+  if (plane) {
+    const Plane& pl = sim.planes().front();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if ((p.x[i] - pl.point_m).dot(pl.normal) - p.radius[i] < 0) return false;
+  }
   const std::size_t nf = fragment_count(id);
   std::vector<Vec3> mv(nf, Vec3::Zero()), mx(nf, Vec3::Zero());
   std::vector<double> m(nf, 0);
@@ -123,17 +134,14 @@ bool fragments_separate(const Simulation& sim, const std::vector<int>& id, bool 
     const int fa = id[a], fb = id[b];
     return (mv[fb] - mv[fa]).dot(mx[fb] - mx[fa]) < 0;
   };
+  auto across = [&](int a, int b) {
+    return !plane && (static_cast<std::size_t>(a) < spheres_first) !=
+                         (static_cast<std::size_t>(b) < spheres_first);
+  };
   for (const Contact& c : sim.contacts())
-    if (c.fn > 0 && approaching(c.i, c.j)) return false;
+    if (c.fn > 0 && (across(c.i, c.j) || approaching(c.i, c.j))) return false;
   for (const Bond& b : sim.bonds())
     if (!b.intact && b.fn > 0 && approaching(b.i, b.j)) return false;
-  if (plane) {
-    const Plane& pl = sim.planes().front();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const double gap = (p.x[i] - pl.point_m).dot(pl.normal) - p.radius[i];
-      if (gap < 0 && mv[id[i]].dot(pl.normal) < 0) return false;
-    }
-  }
   return true;
 }
 
@@ -378,7 +386,7 @@ ImpactResult run_impact(const ImpactSpec& spec, const ImpactOutputs* out) {
     if (steps % check_every == 0) {
       progress.update(static_cast<double>(steps));
       if (impact_started && sim.time() - last_event_s >= spec.quiet_time_s &&
-          fragments_separate(sim, fragment_ids(n, sim.intact_bonds()), !pair))
+          fragments_separate(sim, fragment_ids(n, sim.intact_bonds()), !pair, n_a))
         break;
     }
   }

@@ -8,6 +8,8 @@
 #include <string>
 
 #include "dem/impact.hpp"
+#include "dem/simulation.hpp"
+#include "dem/time_step.hpp"
 #include "fcc_agglomerate.hpp"
 
 using namespace pulvis::dem;
@@ -104,5 +106,59 @@ TEST_CASE("impact: the energy balance closes within 1 % in an impact with breaka
     for (const auto& f : r.fragments) m += f.mass_kg;
     const int parents = target == ImpactSpec::Target::plane ? 1 : 2;
     CHECK(m == Approx(parents * r.parent_mass_kg).epsilon(1e-12));  // mass conserved
+  }
+}
+
+TEST_CASE("impact: a soft agglomerate is not stopped at maximum compression", "[impact]") {
+  // E = 1e7 Pa: the impact contact lasts ~50 us, longer than quiet_time_s = 20 us, so "no bond
+  // broke for quiet_time_s" already holds while the agglomerate is still pressed on the target.
+  // At maximum compression the centre of mass is at rest and the impact's energy is stored in
+  // the springs: the run must go on until the target no longer pushes. When that is is found by
+  // replaying the same scene step by step (same engine, same steps: bit-identical) and noting
+  // the last step at which the plane force (pair: a contact between the two agglomerates) is
+  // not zero.
+  const std::string csv = fcc_agglomerate_csv("impact_soft", 1.2e-3, 100e-6);
+  for (auto target : {ImpactSpec::Target::plane, ImpactSpec::Target::agglomerate}) {
+    ImpactSpec s = lattice_spec(csv);
+    s.material.young_Pa = 1e7;
+    s.material.normal_cohesion_Pa = s.material.shear_cohesion_Pa = 1e13;  // unbreakable
+    s.speed_m_s = 4;
+    s.end_time_s = 1e-3;
+    s.target = target;
+    const ImpactResult r = run_impact(s);
+
+    ImpactScene scene = build_impact_scene(s);
+    const std::size_t n_a = scene.spheres_first;
+    Simulation sim(std::move(scene.particles), s.material, s.bond);
+    if (scene.plane) sim.add_plane(*scene.plane);
+    sim.create_bonds();
+    set_time_step_from_safety(sim, s.dt_safety, "test");
+    REQUIRE(sim.time_step() == r.dt_s);
+    auto pushing = [&] {
+      if (scene.plane) return sim.plane_force(0).squaredNorm() > 0;
+      for (const Contact& c : sim.contacts())
+        if (c.fn > 0 &&
+            (static_cast<std::size_t>(c.i) < n_a) != (static_cast<std::size_t>(c.j) < n_a))
+          return true;
+      return false;
+    };
+    double first = -1, last = -1;
+    while (sim.time() < s.end_time_s) {
+      sim.step();
+      if (pushing()) {
+        if (first < 0) first = sim.time();
+        last = sim.time();
+      } else if (last > 0) {
+        break;  // the first contact is over
+      }
+    }
+    const double stop = static_cast<double>(r.steps) * r.dt_s;
+    INFO((scene.plane ? "plane" : "pair") << ": contact from " << first << " s to " << last
+                                          << " s, run stopped at " << stop << " s");
+    REQUIRE(first > 0);
+    // The case in question: the contact outlasts the quiet time.
+    REQUIRE(last - first > s.quiet_time_s);
+    CHECK(stop > last);
+    CHECK(stop < s.end_time_s);  // and it still stopped, once the agglomerate(s) had rebounded
   }
 }
