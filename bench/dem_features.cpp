@@ -11,6 +11,10 @@
 // - sparse_pairs: 2·n³ spheres as n³ bonded pairs (centres 0.99 diameters apart) on a simple
 //   cubic lattice of spacing 6 R, so no pair touches another: half a bond and no contact per
 //   sphere. The per-sphere integration (where Cundall damping acts) is a large share of a step.
+// - contact_fcc: the periodic FCC lattice of bonded_fcc (4·n³ spheres, 0.99 diameters apart)
+//   with no bonds at all: 12 overlapping frictional contacts per sphere, every one active in every
+//   step (as bench/dem_bench's fcc scene). The per-contact work (where the viscous dashpot and
+//   friction act) dominates; moments have nothing to act on.
 // Random velocities (σ = 0.01 m/s, and σ/R angular) exercise the shear springs and moments;
 // bonds are unbreakable so every variant does the same interactions. Features: moments (bond
 // bending/twist), friction (φ = 30° vs 0), Cundall damping (λ = 0.1 vs 0), viscous damping
@@ -19,10 +23,13 @@
 // Prints one line per feature:
 //   feature=<name> on_particle_steps_per_cpu_s=<x> off_particle_steps_per_cpu_s=<y>
 //   off_over_on=<y/x> off_over_on_median=<m> off_over_on_min=<a> off_over_on_max=<b>
+//   off_faster_rounds=<k>/<rounds>
 // CPU time (std::clock) of the timed steps. The variants run interleaved, round after round
 // (--repeat rounds), so a change of machine load hits all alike; on/off rates are the best over
 // the rounds, and off_over_on_median/min/max are over the per-round ratios (off run / all-on
-// run of the same round): the spread says what the machine's noise is. Never asserts.
+// run of the same round): the spread says what the machine's noise is; off_faster_rounds counts
+// the rounds whose ratio exceeds 1 (a sign test: with no real difference each round is a coin
+// flip, so 10 or 11 of 11 happens by chance with probability 12/2048 = 0.6 %). Never asserts.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -45,7 +52,7 @@ struct Variant {
   bool moments = true, friction = true, cundall = true, viscous = true, deform = true;
 };
 
-enum class SceneKind { bonded_fcc, sparse_pairs };
+enum class SceneKind { bonded_fcc, sparse_pairs, contact_fcc };
 
 /// Particle-steps per CPU second of `steps` steps of the scene with these features.
 double run(const Variant& f, SceneKind scene, int n, std::size_t steps, int threads) {
@@ -62,9 +69,9 @@ double run(const Variant& f, SceneKind scene, int n, std::size_t steps, int thre
   opt.moments = f.moments;
 
   const double d = 0.99 * 2 * kR;
-  std::vector<Vec3> bonded, loose;
+  std::vector<Vec3> bonded, loose;  // added before create_bonds(), and after it
   double L = 0;
-  if (scene == SceneKind::bonded_fcc) {
+  if (scene != SceneKind::sparse_pairs) {
     const double a = d * std::sqrt(2.0);
     L = n * a;
     const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
@@ -74,10 +81,12 @@ double run(const Variant& f, SceneKind scene, int n, std::size_t steps, int thre
           for (int k = 0; k < n; ++k)
             out.push_back(a * (Vec3(i, j, k) + basis[b] + Vec3::Constant(0.25)));
     };
+    // contact_fcc: all four sublattices at once, and no create_bonds() below.
+    std::vector<Vec3>& later = scene == SceneKind::bonded_fcc ? loose : bonded;
     sublattice(0, bonded);
     sublattice(1, bonded);
-    sublattice(2, loose);
-    sublattice(3, loose);
+    sublattice(2, later);
+    sublattice(3, later);
   } else {
     // Pairs 6 R apart: the nearest sphere of another pair is >= 4 R away (no contact forms in
     // the run: the spheres move ~1e-3 R).
@@ -94,7 +103,7 @@ double run(const Variant& f, SceneKind scene, int n, std::size_t steps, int thre
   Particles p;
   for (const auto& x : bonded) p.add_sphere(x, kR, kRho);
   Simulation sim(std::move(p), m, opt, PeriodicCell::box(L, L, L));
-  sim.create_bonds();
+  if (scene != SceneKind::contact_fcc) sim.create_bonds();
   Particles& q = sim.particles();
   for (const auto& x : loose) q.add_sphere(x, kR, kRho);
   std::mt19937_64 rng(7);
@@ -125,17 +134,19 @@ int main(int argc, char** argv) {
   std::size_t steps = 200;
   std::string scene_name = "bonded_fcc";
   app.add_option("--cells", n,
-                 "lattice cells per edge (bonded_fcc: 4·n³ spheres, sparse_pairs: 2·n³)")
+                 "lattice cells per edge (bonded_fcc, contact_fcc: 4·n³ spheres, sparse_pairs: "
+                 "2·n³)")
       ->check(CLI::Range(4, 40));
   app.add_option("--steps", steps, "timed steps per run");
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
   app.add_option("--repeat", repeat, "rounds (every variant once per round, interleaved)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--scene", scene_name, "bonded_fcc | sparse_pairs")
-      ->check(CLI::IsMember({"bonded_fcc", "sparse_pairs"}));
+  app.add_option("--scene", scene_name, "bonded_fcc | sparse_pairs | contact_fcc")
+      ->check(CLI::IsMember({"bonded_fcc", "sparse_pairs", "contact_fcc"}));
   CLI11_PARSE(app, argc, argv);
-  const SceneKind scene =
-      scene_name == "sparse_pairs" ? SceneKind::sparse_pairs : SceneKind::bonded_fcc;
+  const SceneKind scene = scene_name == "sparse_pairs"  ? SceneKind::sparse_pairs
+                          : scene_name == "contact_fcc" ? SceneKind::contact_fcc
+                                                        : SceneKind::bonded_fcc;
 
   struct Feature {
     const char* name;
@@ -146,7 +157,7 @@ int main(int argc, char** argv) {
                               {"cundall_damping", &Variant::cundall},
                               {"viscous_damping", &Variant::viscous},
                               {"cell_deformation", &Variant::deform}};
-  const int spheres = (scene == SceneKind::bonded_fcc ? 4 : 2) * n * n * n;
+  const int spheres = (scene == SceneKind::sparse_pairs ? 2 : 4) * n * n * n;
   std::printf("scene=%s spheres=%d steps=%zu threads=%d repeat=%d\n", scene_name.c_str(), spheres,
               steps, threads, repeat);
   // Variants interleaved over the rounds so that a change of machine load hits all alike.
@@ -169,11 +180,13 @@ int main(int argc, char** argv) {
     std::sort(ratio.begin(), ratio.end());
     const std::size_t m = ratio.size();
     const double median = m % 2 ? ratio[m / 2] : 0.5 * (ratio[m / 2 - 1] + ratio[m / 2]);
+    const auto faster = std::count_if(ratio.begin(), ratio.end(), [](double x) { return x > 1; });
     std::printf(
         "feature=%s on_particle_steps_per_cpu_s=%.4g off_particle_steps_per_cpu_s=%.4g "
-        "off_over_on=%.3f off_over_on_median=%.3f off_over_on_min=%.3f off_over_on_max=%.3f\n",
+        "off_over_on=%.3f off_over_on_median=%.3f off_over_on_min=%.3f off_over_on_max=%.3f "
+        "off_faster_rounds=%ld/%d\n",
         features[v - 1].name, best(0), best(v), best(v) / best(0), median, ratio.front(),
-        ratio.back());
+        ratio.back(), static_cast<long>(faster), repeat);
   }
   return 0;
 }
