@@ -1,5 +1,6 @@
 #include "coupling/campaign_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -81,7 +82,7 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
   cp.check_keys({"sizes_mm", "energies_J_per_kg", "speeds_m_s", "repeats", "target", "packings",
                  "seed", "sphere_radius_um", "r_rel_fuzz", "target_young_Pa",
                  "broken_if_largest_below", "quiet_time_s", "fidelity", "spheres_across",
-                 "energy_range_J_per_kg", "energies_per_size"});
+                 "energy_range_J_per_kg", "energies_per_size", "extra_energies_J_per_kg"});
   // The fidelity preset fills the knobs the config leaves out (coupling/fidelity.hpp).
   std::optional<CampaignFidelity> preset;
   if (!fidelity.empty()) {
@@ -102,6 +103,8 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
   if (energy_keys != 1)
     cp.fail(cp.has("speeds_m_s") ? "speeds_m_s" : "energies_J_per_kg", "",
             "exactly one of energies_J_per_kg, speeds_m_s and energy_range_J_per_kg");
+  if (cp.has("extra_energies_J_per_kg") && !cp.has("energy_range_J_per_kg"))
+    cp.fail("extra_energies_J_per_kg", "", "only together with energy_range_J_per_kg = [lo, hi]");
   if (cp.has("energies_per_size") && !cp.has("energy_range_J_per_kg"))
     cp.fail("energies_per_size", std::to_string(cp.get_int("energies_per_size")),
             "only together with energy_range_J_per_kg = [lo, hi]");
@@ -118,7 +121,22 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
                       ? static_cast<int>(read_int_at_least(cp, "energies_per_size", 1, 1, 1000))
                       : preset->energies_per_size;
     note(!cp.has("energies_per_size"), "energies_per_size = " + std::to_string(n));
-    for (double W : geometric_values(range[0], range[1], n)) {
+    std::vector<double> energies = geometric_values(range[0], range[1], n);
+    if (cp.has("extra_energies_J_per_kg")) {
+      // Fixed energies added to the range's (e.g. where t10 is wanted beyond a threshold range),
+      // whatever the count energies_per_size; all sorted ascending.
+      for (double W : cp.get_double_array("extra_energies_J_per_kg")) {
+        if (!(W > 0 && std::isfinite(W)))
+          cp.fail("extra_energies_J_per_kg", fmt(W), "positive energies in J/kg");
+        for (double R : energies)
+          if (std::abs(W - R) <= 1e-9 * R)
+            cp.fail("extra_energies_J_per_kg", fmt(W),
+                    "energies distinct from those of energy_range_J_per_kg and each other");
+        energies.push_back(W);
+      }
+      std::sort(energies.begin(), energies.end());
+    }
+    for (double W : energies) {
       const double v = impact_speed_m_s(W, s.target);
       if (v > kMaxSpeed_m_s)
         cp.fail("energy_range_J_per_kg", fmt(W),

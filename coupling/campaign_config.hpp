@@ -8,7 +8,8 @@
 //               target_young_Pa, broken_if_largest_below, quiet_time_s;
 //               fidelity = "fast"|"balanced"|"accurate", spheres_across (instead of
 //               sphere_radius_um), energy_range_J_per_kg = [lo, hi] + energies_per_size
-//               (instead of energies_J_per_kg): coupling/fidelity.hpp
+//               (instead of energies_J_per_kg): coupling/fidelity.hpp; with a range,
+//               extra_energies_J_per_kg = [...] adds fixed energies to the range's (sorted)
 //   [run]       dt_safety, end_time_s, threads (cases at once), damping
 //   [output]    snapshots (false), snapshot_every
 //   [grid]      top_size_um, ratio, classes (optional: the mill grid to tabulate B/b on; then

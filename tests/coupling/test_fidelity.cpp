@@ -104,6 +104,37 @@ spheres_across = 6
   CHECK(read("fidelity = \"balanced\"", "fast").grid.repeats == preset("fast").repeats);
 }
 
+TEST_CASE("fidelity: extra_energies_J_per_kg adds fixed energies to the range's", "[fidelity]") {
+  // Range [4, 400] in 3 geometric steps is 4, 40, 400 (ratio 10); 20 and 1000 added, sorted.
+  const CampaignConfig c =
+      read("energies_per_size = 3\nextra_energies_J_per_kg = [1000, 20]", "fast");
+  CHECK_THAT(c.grid.W_m_J_per_kg,
+             Catch::Matchers::Approx(std::vector<double>{4, 20, 40, 400, 1000}));
+  REQUIRE(c.speeds_m_s.size() == 5);
+  // Each speed follows its energy (plane: v = sqrt(2 W)): 1000 J/kg -> 44.72 m/s.
+  CHECK(c.speeds_m_s[1] == Approx(std::sqrt(40.0)));
+  CHECK(c.speeds_m_s[4] == Approx(std::sqrt(2000.0)));
+  // The preset's count applies to the range only: fast's 3 range energies + 2 extra.
+  CHECK(read("extra_energies_J_per_kg = [20, 100]", "fast").grid.W_m_J_per_kg.size() ==
+        static_cast<std::size_t>(preset("fast").energies_per_size) + 2);
+  // Refused: a duplicate of a range energy, a non-positive energy, and no range at all.
+  CHECK_THROWS_AS(read("energies_per_size = 3\nextra_energies_J_per_kg = [40]", "fast"),
+                  InputError);
+  CHECK_THROWS_AS(read("energies_per_size = 3\nextra_energies_J_per_kg = [20, 20]", "fast"),
+                  InputError);
+  CHECK_THROWS_AS(read("energies_per_size = 3\nextra_energies_J_per_kg = [-5]", "fast"),
+                  InputError);
+  const std::string text = std::string(kMaterial) + R"(
+[campaign]
+sizes_mm = [1.2]
+target = "plane"
+energies_J_per_kg = [5, 50]
+extra_energies_J_per_kg = [100]
+repeats = 1
+)";
+  CHECK_THROWS_AS(read_campaign_config(parse_toml(text, "x.toml"), "", ""), InputError);
+}
+
 TEST_CASE("fidelity: without a preset the knobs stay required as before", "[fidelity]") {
   CHECK_THROWS_AS(read(""), InputError);  // no repeats, no energies_per_size
   CHECK_THROWS_AS(read("", "quick"), InputError);
