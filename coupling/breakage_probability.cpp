@@ -252,13 +252,17 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     hfc += -t.d2L * u * best_f * c.impacts - t.dL * c.impacts;
   }
   const double det = hff * hcc - hfc * hfc;
-  if (!(det > 0) || !(hff > 0))
-    throw RuntimeError(
-        "fit_breakage_probability: the information matrix is not positive "
-        "definite (parameters not identifiable from these impacts)");
-  fit.f_mat_se = std::sqrt(hcc / det);
-  fit.x_w_min_se = std::sqrt(hff / det);
-  fit.correlation = -hfc / std::sqrt(hff * hcc);
+  if (det > 0 && hff > 0) {
+    fit.f_mat_se = std::sqrt(hcc / det);
+    fit.x_w_min_se = std::sqrt(hff / det);
+    fit.correlation = -hfc / std::sqrt(hff * hcc);
+  } else {
+    // The optimum sits on a kink of -ln L: C = x W of a cell with no break, where that cell's
+    // P reaches 0 (few energies, e.g. 0 of 2 broken at the lowest). The Hessian of the smooth
+    // part says nothing there; the profile intervals below do not need it.
+    fit.information_singular = true;
+    fit.f_mat_se = fit.x_w_min_se = fit.correlation = std::numeric_limits<double>::quiet_NaN();
+  }
 
   // Profile likelihood. For fixed f the NLL is convex in C (z linear in C, L convex in z), and
   // for fixed C convex in f: the inner minimizations are unimodal, golden section is exact enough.
@@ -290,8 +294,9 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     return dir > 0 ? bisect(rise, inner, outer)
                    : bisect([&](double v) { return -rise(v); }, outer, inner);
   };
-  fit.f_mat_ci_low = bracket_and_bisect(profile_f, best_f, -1, fit.f_mat_se, 0.0);
-  fit.f_mat_ci_high = bracket_and_bisect(profile_f, best_f, +1, fit.f_mat_se, 0.0);
+  const double f_step = fit.information_singular ? 0.25 * best_f : fit.f_mat_se;
+  fit.f_mat_ci_low = bracket_and_bisect(profile_f, best_f, -1, f_step, 0.0);
+  fit.f_mat_ci_high = bracket_and_bisect(profile_f, best_f, +1, f_step, 0.0);
   const double C_hat = fit.x_w_min_J_m_per_kg;
   double C_step = std::min(fit.x_w_min_se, 0.25 * (tr.c_max - C_hat));
   if (!(C_step > 0)) C_step = 0.01 * tr.c_max;

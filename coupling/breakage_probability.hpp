@@ -42,8 +42,12 @@ struct ProbabilityFit {
   double f_mat_kg_per_J_m = 0;
   double x_w_min_J_m_per_kg = 0;
   /// Standard errors from the inverse observed Fisher information (analytic Hessian of the
-  /// negative log-likelihood at the optimum) and the correlation of the two estimates.
+  /// negative log-likelihood at the optimum) and the correlation of the two estimates; NaN
+  /// (and information_singular) when that matrix is not positive definite at the optimum.
   double f_mat_se = 0, x_w_min_se = 0, correlation = 0;
+  /// True when the optimum sits on a kink of -ln L (x_w_min at the x W of a cell with no break,
+  /// typical of few energies): no SE then, the profile intervals still hold.
+  bool information_singular = false;
   /// 95 % profile-likelihood intervals: where the profiled -ln L rises by chi2_1(0.95)/2 = 1.92.
   /// The x_w_min interval is clipped at 0 (W_m,min >= 0) and then its low end is 0.
   double f_mat_ci_low = 0, f_mat_ci_high = 0, x_w_min_ci_low = 0, x_w_min_ci_high = 0;
@@ -63,7 +67,8 @@ double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, do
 /// Maximum-likelihood fit (GSL nmsimplex2 over ln f_Mat and a logistic transform of C in
 /// [0, C_max), C_max = smallest x W_m with a break, from several starts). Throws
 /// std::invalid_argument when the data cannot identify the parameters (no broken or no unbroken
-/// trial) and pulvis::RuntimeError when the minimizer fails.
+/// trial) and pulvis::RuntimeError when the minimizer fails. An optimum where the observed
+/// information is not positive definite gives NaN standard errors (information_singular).
 ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cells);
 
 }  // namespace pulvis::coupling

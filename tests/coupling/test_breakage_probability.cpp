@@ -143,3 +143,56 @@ TEST_CASE("Data that cannot identify the fit are refused") {
   std::vector<ProbabilityCell> all{{1e-3, 100, 1, 10, 10}, {2e-3, 100, 1, 10, 10}};
   CHECK_THROWS_AS(fit_breakage_probability(all), std::invalid_argument);
 }
+
+TEST_CASE("An optimum on a kink of -ln L (threshold at an unbroken cell) still gives intervals") {
+  // A fast fidelity-study campaign (2 repeats, 1.2 mm): 0/2 broke at 3 J/kg, 1/2 at 5.48 and 10,
+  // 2/2 at 20 and 100. -ln L falls as C rises to x * 3 J/kg (the 3 J/kg cell's P -> 0) and is
+  // smooth only on either side: the maximum sits on that kink, the Hessian of the smooth part is
+  // not positive definite there, and only the profile intervals are meaningful.
+  const double x = 1e-3 * 1.2;  // as the campaign reads sizes_mm = [1.2]
+  const std::vector<ProbabilityCell> cells{{x, 3, 1, 2, 0},
+                                           {x, 3 * std::sqrt(10.0 / 3), 1, 2, 1},
+                                           {x, 10, 1, 2, 1},
+                                           {x, 20, 1, 2, 2},
+                                           {x, 100, 1, 2, 2}};
+  const auto fit = fit_breakage_probability(cells);
+  // With these exact values nmsimplex2 ends just below the kink, where the 3 J/kg cell's slope
+  // enters H_fC and the matrix is indefinite (the case the fidelity study met); just above it
+  // the Hessian exists. Either way the fit must return, and the intervals below must hold.
+  if (fit.information_singular)
+    CHECK(std::isnan(fit.f_mat_se));
+  else
+    CHECK(fit.f_mat_se > 0);
+  // Independent truth: brute force over a grid of (ln f, C). The fit is at least as good as
+  // the best grid point (up to the grid's last digits) and lies near it.
+  double best = 1e300, best_f = 0, best_C = 0;
+  for (int i = 0; i <= 400; ++i)
+    for (int j = 0; j <= 400; ++j) {
+      const double f = std::exp(std::log(10.0) + i * std::log(1e4 / 10) / 400);
+      const double C = x * 5.477 * j / 400;
+      const double v = breakage_neg_log_likelihood(cells, f, C);
+      if (v < best) best = v, best_f = f, best_C = C;
+    }
+  INFO("grid: f = " << best_f << ", C = " << best_C << ", -ln L = " << best
+                    << "; fit: f = " << fit.f_mat_kg_per_J_m << ", C = " << fit.x_w_min_J_m_per_kg
+                    << ", -ln L = " << fit.neg_log_likelihood);
+  CHECK(fit.neg_log_likelihood <= best + 1e-6);
+  // The kink: C = x * 3 J/kg (grid steps 1.6e-5 in C, 1.7 % in f).
+  CHECK(fit.x_w_min_J_m_per_kg == Approx(x * 3).epsilon(0.01));
+  CHECK(fit.f_mat_kg_per_J_m == Approx(best_f).epsilon(0.05));
+  // Finite profile intervals around the estimate; at their ends the profiled -ln L (minimised
+  // over C by brute force, 4000 points) has risen by chi2_1(0.95)/2 = 1.92.
+  REQUIRE(fit.f_mat_ci_low < fit.f_mat_kg_per_J_m);
+  REQUIRE(fit.f_mat_ci_high > fit.f_mat_kg_per_J_m);
+  CHECK(std::isfinite(fit.f_mat_ci_high));
+  auto profile = [&](double f) {
+    double m = 1e300;
+    for (int j = 0; j < 4000; ++j)
+      m = std::min(m, breakage_neg_log_likelihood(cells, f, x * 5.477 * j / 4000));
+    return m - fit.neg_log_likelihood;
+  };
+  CHECK(profile(fit.f_mat_ci_low) == Approx(1.92).margin(0.02));
+  CHECK(profile(fit.f_mat_ci_high) == Approx(1.92).margin(0.02));
+  CHECK(fit.x_w_min_ci_low < fit.x_w_min_J_m_per_kg);
+  CHECK(fit.x_w_min_ci_high > fit.x_w_min_J_m_per_kg);
+}
