@@ -5,9 +5,11 @@
 // and the error against the reference of f_Mat, x*W_m,min, t10 at two energies, S_i and the
 // predicted % passing 75 um. Writes OUT/fidelity_study.csv and, with gnuplot, OUT/fidelity.png.
 //
-// The reference is a preset name (default: accurate, the most accurate setting this machine
-// affords within the study's time; README says what was used) or "custom" with the --ref-* knobs.
-// With --reuse a setting whose folder holds kernels.h5 and cpu.txt is not run again.
+// The reference is a preset name (default: accurate) or "custom" with the --ref-* knobs, whose
+// defaults are README's reference (18 across, dt_safety 0.25, 5 repeats, 6 energies geometric
+// over --ref-energy-range 4.5,10 J/kg, where P goes from 0 to 1, plus the config's
+// extra_energies_J_per_kg, where t10 is measured).
+// With --reuse a setting whose folder holds cpu.txt (a complete campaign) is not run again.
 //
 // --resolution N1,N2,...: resolution convergence instead (README "Resolution convergence"). Every
 // other knob held fixed (--res-dt-safety, --res-repeats, the energies --t10-low, --res-mid,
@@ -90,7 +92,7 @@ RunCost run_timed_campaign(const CampaignConfig& c, const fs::path& dir, const f
                            const std::string& name, int threads, bool reuse, bool kernels) {
   RunCost r;
   const fs::path cpu_file = dir / "cpu.txt";
-  if (reuse && (!kernels || fs::exists(dir / "kernels.h5")) && fs::exists(cpu_file)) {
+  if (reuse && fs::exists(cpu_file)) {
     std::ifstream in(cpu_file);
     in >> r.packing_cpu_s >> r.impacts_cpu_s >> r.spheres;
     return r;
@@ -115,14 +117,19 @@ RunCost run_timed_campaign(const CampaignConfig& c, const fs::path& dir, const f
   // The warm-up's impact is one of the campaign's (case 0): its packing share is the rest.
   r.packing_cpu_s =
       std::max(0.0, (t1 - t0) - r.impacts_cpu_s / static_cast<double>(case_count(c.grid)));
-  if (kernels) {
-    CampaignKernelsOptions kopt;
-    kopt.plots = false;
-    extract_campaign_kernels(c, dir, kopt);
-  }
+  // The cost first: a campaign whose kernels cannot be extracted is still a complete run.
   write_file_atomically(cpu_file, [&](std::ostream& o) {
     o << r.packing_cpu_s << ' ' << r.impacts_cpu_s << ' ' << r.spheres << '\n';
   });
+  if (kernels) {
+    CampaignKernelsOptions kopt;
+    kopt.plots = false;
+    try {
+      extract_campaign_kernels(c, dir, kopt);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "fidelity_study: %s: no kernels.h5 (%s)\n", name.c_str(), e.what());
+    }
+  }
   return r;
 }
 
@@ -169,6 +176,7 @@ int resolution_study(const TomlDoc& base_doc, const ResolutionOptions& ro,
     auto* cp = doc.root["campaign"].as_table();
     cp->erase("energy_range_J_per_kg");
     cp->erase("energies_per_size");
+    cp->erase("extra_energies_J_per_kg");
     cp->erase("fidelity");
     cp->insert_or_assign("energies_J_per_kg", toml::array{ro.W_lo, ro.W_mid, ro.W_hi});
     cp->insert_or_assign("spheres_across", n);
@@ -262,8 +270,9 @@ int main(int argc, char** argv) {
     std::string out = "out/bench/fidelity";
     std::vector<std::string> presets = {"fast", "balanced", "accurate"};
     std::string reference = "accurate";
-    double ref_across = 16, ref_dt = 0.25, W_lo = 20, W_hi = 100;
-    int ref_repeats = 4, ref_energies = 5, threads = 2;
+    double ref_across = 18, ref_dt = 0.25, W_lo = 20, W_hi = 100;  // custom: README's reference
+    int ref_repeats = 5, ref_energies = 6, threads = 2;
+    std::vector<double> ref_range = {4.5, 10};  // custom reference: its energy_range_J_per_kg
     bool reuse = false, no_plot = false;
     app.add_option("--config", config, "campaign config without the preset's knobs");
     app.add_option("--mill", mill, "mill config for the % passing 75 um");
@@ -275,6 +284,11 @@ int main(int argc, char** argv) {
     app.add_option("--ref-dt-safety", ref_dt, "custom reference: dt safety factor");
     app.add_option("--ref-repeats", ref_repeats, "custom reference: repeats");
     app.add_option("--ref-energies", ref_energies, "custom reference: energies per size");
+    app.add_option("--ref-energy-range", ref_range,
+                   "custom reference: energy_range_J_per_kg LO,HI instead of the config's (the "
+                   "config's extra_energies_J_per_kg stay)")
+        ->delimiter(',')
+        ->expected(2);
     app.add_option("--t10-low", W_lo, "lower energy W_m [J/kg] of the t10 error");
     app.add_option("--t10-high", W_hi, "higher energy W_m [J/kg] of the t10 error");
     app.add_option("--threads", threads, "impacts at once");
@@ -317,6 +331,8 @@ int main(int argc, char** argv) {
         cp->insert_or_assign("spheres_across", ref_across);
         cp->insert_or_assign("repeats", ref_repeats);
         cp->insert_or_assign("energies_per_size", ref_energies);
+        if (!ref_range.empty())
+          cp->insert_or_assign("energy_range_J_per_kg", toml::array{ref_range[0], ref_range[1]});
         if (!doc.root.contains("run")) doc.root.insert("run", toml::table{});
         doc.root["run"].as_table()->insert_or_assign("dt_safety", ref_dt);
       }
@@ -363,6 +379,9 @@ int main(int argc, char** argv) {
       rows.push_back(r);
     }
 
+    // Cheapest first: the table and the plot's lines run in order of cost.
+    std::stable_sort(rows.begin(), rows.end(),
+                     [](const Row& a, const Row& b) { return a.impacts_cpu_s < b.impacts_cpu_s; });
     const Row* ref = nullptr;
     for (const auto& r : rows)
       if (r.name == (ref_is_preset ? reference : std::string("reference"))) ref = &r;
@@ -385,7 +404,8 @@ int main(int argc, char** argv) {
       << "percentage points, dS_max = max_i |S_i - S_ref,i| / max_i S_ref,i)\n"
       << "setting,spheres_across,sphere_radius_um,dt_safety,repeats,energies,spheres,"
          "packing_cpu_s,impacts_cpu_s,cpu_over_ref,f_mat,x_w_min,t10_lo,t10_hi,p75_pct,"
-         "d_f_mat_rel,d_x_w_min_rel,d_t10_lo_rel,d_t10_hi_rel,d_S_max_rel,d_p75_pt\n";
+         "d_f_mat_rel,d_x_w_min_rel,d_t10_lo_rel,d_t10_hi_rel,d_S_max_rel,d_p75_pt,"
+         "f_mat_ci_low,f_mat_ci_high,x_w_min_ci_low,x_w_min_ci_high\n";
     for (const auto& r : rows) {
       const double dS = (r.S - ref->S).cwiseAbs().maxCoeff() / std::max(1e-300, ref->S.maxCoeff());
       const double cpu_ratio = r.impacts_cpu_s / ref->impacts_cpu_s;
@@ -401,9 +421,18 @@ int main(int argc, char** argv) {
         << r.impacts_cpu_s << ',' << cpu_ratio << ',' << r.f_mat << ',' << r.x_w_min << ','
         << r.t10_lo << ',' << r.t10_hi << ',' << r.p75 << ',' << rel(r.f_mat, ref->f_mat) << ','
         << rel(r.x_w_min, ref->x_w_min) << ',' << rel(r.t10_lo, ref->t10_lo) << ','
-        << rel(r.t10_hi, ref->t10_hi) << ',' << dS << ',' << r.p75 - ref->p75 << '\n';
+        << rel(r.t10_hi, ref->t10_hi) << ',' << dS << ',' << r.p75 - ref->p75 << ','
+        << r.f_mat_ci_low << ',' << r.f_mat_ci_high << ',' << r.x_w_min_ci_low << ','
+        << r.x_w_min_ci_high << '\n';
     }
     o.close();
+    // Whether each setting identifies the breakage probability at all: its own 95 % intervals.
+    std::printf("%-10s %12s %25s %12s %25s\n", "setting", "f_Mat", "f_Mat 95% [kg/(J m)]",
+                "x*W_m,min", "x*W_m,min 95% [J m/kg]");
+    for (const auto& r : rows)
+      std::printf("%-10s %12.4g [%11.4g, %11.4g] %12.4g [%11.4g, %11.4g]\n", r.name.c_str(),
+                  r.f_mat, r.f_mat_ci_low, r.f_mat_ci_high, r.x_w_min, r.x_w_min_ci_low,
+                  r.x_w_min_ci_high);
     std::printf(
         "(cpu: process CPU seconds, taken under whatever load the machine had; imp_cpu_s = the "
         "campaign's impacts with the source packing cached, pack_cpu_s = generating that packing "
@@ -421,12 +450,15 @@ int main(int argc, char** argv) {
         << "set ylabel '|error| against the reference (relative; % passing 75 um: points/100)'\n"
         << "set title 'fidelity presets: error against CPU time (reference: " << ref->name
         << ")'\nset yrange [1e-4:*]\n"
-        << "plot for [c in '16 17 18 19 20'] '" << csv.string()
-        << "' every ::0 using 9:(abs(column(int(c)))>1e-4 ? abs(column(int(c))) : 1e-4)"
+        << "plot for [c in '16 17 18 19 20'] '"
+        << csv.string()
+        // The reference's own (zero) errors are left out of the lines: only its label shows.
+        << "' every ::0 using 9:(stringcolumn(1) eq '" << ref->name
+        << "' ? NaN : abs(column(int(c)))>1e-4 ? abs(column(int(c))) : 1e-4)"
            ":(stringcolumn(1)) with linespoints pt 7 title word('f_Mat x*W_m,min t10(lo) t10(hi) "
            "S_i', int(c)-15), '"
-        << csv.string()
-        << "' using 9:(abs($21)/100>1e-4 ? abs($21)/100 : 1e-4) with linespoints pt 5 title "
+        << csv.string() << "' using 9:(stringcolumn(1) eq '" << ref->name
+        << "' ? NaN : abs($21)/100>1e-4 ? abs($21)/100 : 1e-4) with linespoints pt 5 title "
            "'% passing 75 um', '"
         << csv.string() << "' using 9:(1e-4):1 with labels offset 0,1 notitle\n";
     }
