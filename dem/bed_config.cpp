@@ -30,11 +30,7 @@ int read_int(const TomlTable& t, const std::string& key, int fallback, int lo, i
 
 BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
                         FidelityRecord* record) {
-  FidelityRecord rec;
-  if (preset) {
-    rec.preset = preset->name;
-    rec.source = preset->source;
-  }
+  FidelityRecord rec(preset);
   const TomlTable root = TomlTable::root(doc);
   root.check_keys({"name", "description", "fidelity", "material_file", "material", "bond",
                    "agglomerates", "feed", "bed", "loading", "run", "study", "output"});

@@ -24,6 +24,14 @@ struct FidelityDefaults {
 
 /// Where each knob of a preset came from, by config key (e.g. "run.dt_safety").
 struct FidelityRecord {
+  FidelityRecord() = default;
+  /// The record of PRESET's name and source (an empty record without a preset).
+  explicit FidelityRecord(const FidelityDefaults* p) {
+    if (p) {
+      preset = p->name;
+      source = p->source;
+    }
+  }
   std::string preset;  ///< "" = no preset
   std::string source;  ///< FidelityDefaults::source of the preset
   std::vector<std::string> from_preset;

@@ -107,11 +107,7 @@ MaterialAndBond read_scene_material(const TomlDoc& doc) {
 
 ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
                              FidelityRecord* record) {
-  FidelityRecord rec;
-  if (preset) {
-    rec.preset = preset->name;
-    rec.source = preset->source;
-  }
+  FidelityRecord rec(preset);
   const TomlTable root = TomlTable::root(doc);
   root.check_keys({"name", "description", "fidelity", "material_file", "material", "bond",
                    "agglomerate", "impact", "run"});

@@ -12,19 +12,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 . "$SRC/tests/apps/lib/fixtures.sh"
 
 # FCC disc of 100 um spheres, 1.6 mm across (8 spheres), 0.6 mm thick, axis z.
-/usr/bin/python3 - "$T/disc.csv" <<'PY'
-import math, sys
-R = 100e-6; D = 1.6e-3; t = 0.6e-3; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
-with open(sys.argv[1], "w") as f:
-    f.write("x_m,y_m,z_m,radius_m\n")
-    for i in range(-n, n + 1):
-        for j in range(-n, n + 1):
-            for k in range(-n, n + 1):
-                for b in ((0, 0, 0), (.5, .5, 0), (.5, 0, .5), (0, .5, .5)):
-                    x, y, z = (i + b[0]) * a, (j + b[1]) * a, (k + b[2]) * a
-                    if x * x + y * y <= D * D / 4 * (1 + 1e-9) and abs(z) <= t / 2 * (1 + 1e-9):
-                        f.write(f"{x!r},{y!r},{z!r},{R!r}\n")
-PY
+fcc_lattice_csv "$T/disc.csv" disc 1.6e-3 0.6e-3
 
 coal() {  # coal FILE TARGET_PA [extra [brazilian] lines]
   cat > "$1" <<TOML

@@ -1,23 +1,33 @@
 # Packing files and [material] tables shared by the CLI tests (sourced; not a test itself:
 # ctest runs tests/apps/*.sh).
 
-# fcc_agglomerate_csv FILE: FCC agglomerate of 100 um spheres, 1.2 mm across (a lattice, so a
-# test does not depend on the packing generator).
-fcc_agglomerate_csv() {
-  /usr/bin/python3 - "$1" <<'PY'
+# fcc_lattice_csv FILE ball D | FILE disc D T: an FCC lattice of 100 um spheres cropped to a ball of
+# diameter D [m], or to a disc of diameter D and thickness T [m] with axis z (a lattice, so a test
+# does not depend on the packing generator).
+fcc_lattice_csv() {
+  /usr/bin/python3 - "$@" <<'PY'
 import math, sys
-R = 100e-6; D = 1.2e-3; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
-with open(sys.argv[1], "w") as f:
+out, shape, D = sys.argv[1], sys.argv[2], float(sys.argv[3])
+t = float(sys.argv[4]) if shape == "disc" else 0.0
+R = 100e-6; a = 2 * math.sqrt(2) * R; n = int(D / a) + 2
+def inside(x, y, z):
+    if shape == "ball":
+        return x * x + y * y + z * z <= D * D / 4
+    return x * x + y * y <= D * D / 4 * (1 + 1e-9) and abs(z) <= t / 2 * (1 + 1e-9)
+with open(out, "w") as f:
     f.write("x_m,y_m,z_m,radius_m\n")
     for i in range(-n, n + 1):
         for j in range(-n, n + 1):
             for k in range(-n, n + 1):
                 for b in ((0, 0, 0), (.5, .5, 0), (.5, 0, .5), (0, .5, .5)):
                     x, y, z = (i + b[0]) * a, (j + b[1]) * a, (k + b[2]) * a
-                    if x * x + y * y + z * z <= D * D / 4:
+                    if inside(x, y, z):
                         f.write(f"{x!r},{y!r},{z!r},{R!r}\n")
 PY
 }
+
+# fcc_agglomerate_csv FILE: FCC agglomerate of 100 um spheres, 1.2 mm across.
+fcc_agglomerate_csv() { fcc_lattice_csv "$1" ball 1.2e-3; }
 
 # cubic_bed_packing_csv FILE: a tiny periodic packing, a simple cubic lattice of 1000 touching
 # 100 um spheres in a 2 mm box (phi = 0.52).
