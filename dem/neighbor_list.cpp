@@ -1,5 +1,7 @@
 #include "dem/neighbor_list.hpp"
 
+#include "dem/parallel_blocks.hpp"
+
 #include <omp.h>
 
 #include <Eigen/Eigenvalues>
@@ -155,31 +157,9 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
     scan(0, n, out);
     return;
   }
-  // The spheres are cut into 8 blocks per thread, which the threads take as they come free (a
-  // slower core takes fewer); each block scans into its own kept buffer and the buffers are
-  // copied into place in block order, so the list does not depend on who scanned what.
-  const std::size_t K = 8 * std::size_t(nt);
-  scratch.part.resize(K);
-#pragma omp parallel num_threads(nt)
-  {
-#pragma omp for schedule(dynamic, 1)
-    for (std::size_t c = 0; c < K; ++c) {
-      scratch.part[c].clear();
-      scan(n * c / K, n * (c + 1) / K, scratch.part[c]);
-    }
-#pragma omp single
-    {
-      std::size_t total = 0;
-      for (const auto& pt : scratch.part) total += pt.size();
-      out.resize(total);
-    }
-#pragma omp for schedule(static)
-    for (std::size_t c = 0; c < K; ++c) {
-      std::size_t off = 0;
-      for (std::size_t u = 0; u < c; ++u) off += scratch.part[u].size();
-      std::copy(scratch.part[c].begin(), scratch.part[c].end(), out.begin() + std::ptrdiff_t(off));
-    }
-  }
+  // Blocks of spheres taken by the threads as they come free, joined in block order: the list
+  // does not depend on who scanned what.
+  fill_in_blocks(nt, n, scratch.part, out, scan);
 }
 
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,

@@ -30,7 +30,7 @@ struct PairSearchScratch {
   std::vector<Vec3i> wrap;
   std::vector<std::array<int, 3>> bin_of;
   std::vector<std::uint32_t> start, order, fill;
-  std::vector<std::vector<NeighborPair>> part;  // per thread
+  std::vector<std::vector<NeighborPair>> part;  // per block (fill_in_blocks)
 };
 /// The same into `out` (overwritten; its capacity is kept).
 void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,

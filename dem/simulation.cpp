@@ -1,5 +1,7 @@
 #include "dem/simulation.hpp"
 
+#include "dem/parallel_blocks.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -262,7 +264,6 @@ void Simulation::wrap_positions() {
   for (auto& c : contacts_) c.k += e[c.j] - e[c.i];
 }
 
-
 void Simulation::rebuild_neighbors() {
   if (cell_) {
     const Mat3i u_inv = cell_->reduce();
@@ -353,31 +354,8 @@ void Simulation::rebuild_neighbors() {
     contacts_.clear();
     make_contacts(0, pairs.size(), contacts_);
   } else {
-    // Blocks of the pair list taken by the threads as they come free, each merged into its
-    // own kept buffer; the buffers are copied into place in block order.
-    const std::size_t K = 8 * std::size_t(nt), m = pairs.size();
-    contact_parts_.resize(K);
-#pragma omp parallel num_threads(nt)
-    {
-#pragma omp for schedule(dynamic, 1)
-      for (std::size_t c = 0; c < K; ++c) {
-        contact_parts_[c].clear();
-        make_contacts(m * c / K, m * (c + 1) / K, contact_parts_[c]);
-      }
-#pragma omp single
-      {
-        std::size_t total = 0;
-        for (const auto& pt : contact_parts_) total += pt.size();
-        contacts_.resize(total);
-      }
-#pragma omp for schedule(static)
-      for (std::size_t c = 0; c < K; ++c) {
-        std::size_t off = 0;
-        for (std::size_t u = 0; u < c; ++u) off += contact_parts_[u].size();
-        std::copy(contact_parts_[c].begin(), contact_parts_[c].end(),
-                  contacts_.begin() + std::ptrdiff_t(off));
-      }
-    }
+    // Blocks of the pair list taken by the threads as they come free, joined in block order.
+    fill_in_blocks(nt, pairs.size(), contact_parts_, contacts_, make_contacts);
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;
@@ -396,10 +374,6 @@ std::size_t Simulation::contact_count() const {
 void Simulation::plan_chunks() {
   const int nt = threads_;
   const std::size_t n = p_.size();
-  auto block = [](std::size_t count, int c, int K) {
-    return std::pair<std::size_t, std::size_t>(count * std::size_t(c) / std::size_t(K),
-                                               count * std::size_t(c + 1) / std::size_t(K));
-  };
   int K = nt == 1 ? 1 : chunks_per_thread_ * nt;
   std::size_t total = 0;
   for (;;) {
@@ -407,12 +381,12 @@ void Simulation::plan_chunks() {
     total = 0;
     for (int c = 0; c < K; ++c) {
       std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
-      const auto [b0, b1] = block(bonds_.size(), c, K);
+      const auto [b0, b1] = block_range(bonds_.size(), std::size_t(c), std::size_t(K));
       for (std::size_t q = b0; q < b1; ++q) {
         lo = std::min(lo, bonds_[q].i);
         hi = std::max(hi, bonds_[q].j + 1);
       }
-      const auto [c0, c1] = block(contacts_.size(), c, K);
+      const auto [c0, c1] = block_range(contacts_.size(), std::size_t(c), std::size_t(K));
       for (std::size_t q = c0; q < c1; ++q) {
         lo = std::min(lo, contacts_[q].i);
         hi = std::max(hi, contacts_[q].j + 1);
@@ -425,7 +399,7 @@ void Simulation::plan_chunks() {
       ch.off = total;
       if (c > 0) total += std::size_t(ch.hi - ch.lo);  // chunk 0 sums into the spheres
     }
-    if (K <= std::max(nt, 1) || total <= 3 * n) break;
+    if (K <= nt || total <= 3 * n) break;
     K = std::max(nt, K / 2);
   }
   if (K > 1) {
@@ -481,8 +455,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
   if (!chunks_valid_) plan_chunks();
   const int K = int(chunks_.size());
 
-  // Chunk c: the bonds and contacts [count·c/K, count·(c+1)/K), summed into its buffer
-  // segment (sphere i at F[i - lo]), or straight into the spheres when it is the only chunk.
+  // Chunk c: the bonds and contacts [count·c/K, count·(c+1)/K); chunk 0 sums straight into the
+  // spheres, the others into their buffer segments (sphere i at F[i - lo]).
   auto run_chunk = [&](int cidx) {
     Chunk& ch = chunks_[std::size_t(cidx)];
     Vec3 *F, *T;
@@ -499,13 +473,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       std::fill(F, F + (ch.hi - ch.lo), Vec3::Zero());
       std::fill(T, T + (ch.hi - ch.lo), Vec3::Zero());
     }
-    const std::ptrdiff_t b0 = std::ptrdiff_t(bonds_.size() * std::size_t(cidx) / std::size_t(K));
-    const std::ptrdiff_t b1 =
-        std::ptrdiff_t(bonds_.size() * std::size_t(cidx + 1) / std::size_t(K));
-    const std::ptrdiff_t c0 =
-        std::ptrdiff_t(contacts_.size() * std::size_t(cidx) / std::size_t(K));
-    const std::ptrdiff_t c1 =
-        std::ptrdiff_t(contacts_.size() * std::size_t(cidx + 1) / std::size_t(K));
+    const auto [b0, b1] = block_range(bonds_.size(), std::size_t(cidx), std::size_t(K));
+    const auto [c0, c1] = block_range(contacts_.size(), std::size_t(cidx), std::size_t(K));
     KernelEnergy ke;
     double released = 0, cell_work = 0;
     ch.events.clear();
@@ -595,8 +564,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     // Sphere block c adds to what chunk 0 summed into it the segments that cover it, in chunk
     // order, and then runs what only needs a sphere's own force (planes, integration).
     auto finish_block = [&](int tid, int c) {
-      const std::ptrdiff_t s0 = std::ptrdiff_t(n * std::size_t(c) / std::size_t(K));
-      const std::ptrdiff_t s1 = std::ptrdiff_t(n * std::size_t(c + 1) / std::size_t(K));
+      const auto [b0, b1] = block_range(n, std::size_t(c), std::size_t(K));
+      const std::ptrdiff_t s0 = std::ptrdiff_t(b0), s1 = std::ptrdiff_t(b1);
       for (std::size_t q = 1; q < chunks_.size(); ++q) {
         const Chunk& ch = chunks_[q];
         const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, ch.lo);
