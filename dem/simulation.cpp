@@ -462,10 +462,13 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     Vec3 *F, *T;
     std::ptrdiff_t shift = 0;
     if (cidx == 0) {
+      // Its own range only: the spheres beyond are zeroed by the sphere blocks, whose thread
+      // then sums them (zeroing them all here pulled the other thread's lines every step).
+      const std::size_t z = K == 1 ? n : std::size_t(ch.hi);
       F = p_.f.data();
       T = p_.t.data();
-      std::fill(F, F + n, Vec3::Zero());
-      std::fill(T, T + n, Vec3::Zero());
+      std::fill(F, F + z, Vec3::Zero());
+      std::fill(T, T + z, Vec3::Zero());
     } else {
       F = chunk_f_.data() + ch.off;
       T = chunk_t_.data() + ch.off;
@@ -566,6 +569,10 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     auto finish_block = [&](int tid, int c) {
       const auto [b0, b1] = block_range(n, std::size_t(c), std::size_t(K));
       const std::ptrdiff_t s0 = std::ptrdiff_t(b0), s1 = std::ptrdiff_t(b1);
+      for (std::ptrdiff_t p = std::max<std::ptrdiff_t>(s0, chunks_[0].hi); p < s1; ++p) {
+        p_.f[std::size_t(p)].setZero();  // beyond chunk 0's range
+        p_.t[std::size_t(p)].setZero();
+      }
       for (std::size_t q = 1; q < chunks_.size(); ++q) {
         const Chunk& ch = chunks_[q];
         const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, ch.lo);

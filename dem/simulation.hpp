@@ -212,7 +212,7 @@ class Simulation {
   // index) are cut into K = chunks_per_thread_·nt chunks [count·c/K, count·(c+1)/K) and the
   // spheres into K blocks [n·c/K, n·(c+1)/K); threads claim chunks (for_each_claimed), so a
   // faster core takes more of them. Chunk 0 sums straight into the spheres' forces (zeroed
-  // first), every other chunk c into its own segment of chunk_f_/chunk_t_, which covers the
+  // first over its range [lo, hi); the sphere blocks zero the rest), every other chunk c into its own segment of chunk_f_/chunk_t_, which covers the
   // sphere range [lo, hi) its records touch; once all are done, each sphere adds the segments
   // that cover it in chunk order: the result does not depend on which thread ran which chunk
   // (bit-identical for a given thread count). In a spatial order (spatially_ordered) the
