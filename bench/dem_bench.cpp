@@ -5,12 +5,14 @@
 //                rigid plane at 10 m/s (bonds with moments, friction, breakage).
 // Prints one line with particle_steps_per_s=<number>; never asserts.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "dem/packing.hpp"
 #include "dem/simulation.hpp"
@@ -78,6 +80,10 @@ int main(int argc, char** argv) {
   app.add_option("--skin", skin_radii,
                  "Verlet skin in sphere radii (default: the engine's, 0.4 radii)")
       ->check(CLI::PositiveNumber);
+  bool profile = false;
+  app.add_flag("--profile", profile,
+               "per-chunk and per-thread times of the force region (threads > 1): each chunk's "
+               "time per interaction relative to the median chunk's of the same run");
   app.add_option("--chunks", chunks,
                  "interaction chunks per thread that the threads share out (default: the "
                  "engine's, 4)")
@@ -138,6 +144,7 @@ int main(int argc, char** argv) {
   sim->set_threads(threads);
   if (skin_radii > 0) sim->set_skin(skin_radii * kR);
   if (chunks > 0) sim->set_chunks_per_thread(chunks);
+  sim->set_force_profile(profile);
   sim->step();  // neighbour list and first forces outside the timing
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
@@ -158,5 +165,26 @@ int main(int argc, char** argv) {
       "phases_s: skin_check=%.3f rebuild=%.3f (search %.3f) forces=%.3f planes=%.3f "
       "integrate=%.3f\n",
       ph.skin_check, ph.rebuild, ph.rebuild_search, ph.forces, ph.planes, ph.integrate);
+  if (profile && threads > 1) {
+    // Relative to the median chunk of this run, so a core's speed drifting during the run
+    // (common on a shared VM) cancels out of the comparison between chunks.
+    const auto& fp = sim->force_profile();
+    std::vector<double> per;
+    for (const auto& c : fp.chunks)
+      if (c.interactions > 0) per.push_back(c.seconds / c.interactions);
+    std::vector<double> sorted = per;
+    std::sort(sorted.begin(), sorted.end());
+    const double med = sorted.empty() ? 0 : sorted[sorted.size() / 2];
+    for (std::size_t c = 0; c < fp.chunks.size(); ++c) {
+      const auto& e = fp.chunks[c];
+      if (e.interactions <= 0) continue;
+      std::printf("chunk %zu: %.3f s, %.1f ns/interaction (%.2f x median), runs %zu, stolen %zu\n",
+                  c, e.seconds, 1e9 * e.seconds / e.interactions,
+                  e.seconds / e.interactions / med, e.runs, e.stolen);
+    }
+    for (std::size_t t = 0; t < fp.threads.size(); ++t)
+      std::printf("thread %zu: chunks %.3f s, barrier %.3f s, sphere blocks %.3f s\n", t,
+                  fp.threads[t].chunks_s, fp.threads[t].barrier_s, fp.threads[t].blocks_s);
+  }
   return 0;
 }

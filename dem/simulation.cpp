@@ -587,12 +587,45 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       after(tid, c, s0, s1);
     };
     const std::int64_t stamp_forces = ++claim_stamp_, stamp_spheres = ++claim_stamp_;
+    const bool prof = profile_on_;
+    if (prof) {
+      profile_.chunks.resize(std::max(profile_.chunks.size(), std::size_t(K)));
+      profile_.threads.resize(std::max(profile_.threads.size(), std::size_t(nt)));
+    }
+    using Clock = std::chrono::steady_clock;
+    const auto secs = [](Clock::time_point a, Clock::time_point b) {
+      return std::chrono::duration<double>(b - a).count();
+    };
 #pragma omp parallel num_threads(nt)
     {
       const int tid = omp_get_thread_num();
-      for_each_claimed(tid, nt, K, stamp_forces, run_chunk);
+      if (!prof) {
+        for_each_claimed(tid, nt, K, stamp_forces, run_chunk);
 #pragma omp barrier
-      for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
+        for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
+      } else {
+        // Each chunk's entry is written by the one thread that ran it in this step.
+        const auto t0 = Clock::now();
+        for_each_claimed(tid, nt, K, stamp_forces, [&](int c) {
+          const auto a = Clock::now();
+          run_chunk(c);
+          auto& e = profile_.chunks[std::size_t(c)];
+          e.seconds += secs(a, Clock::now());
+          const auto [b0, b1] = block_range(bonds_.size(), std::size_t(c), std::size_t(K));
+          const auto [c0, c1] = block_range(contacts_.size(), std::size_t(c), std::size_t(K));
+          e.interactions += double(b1 - b0 + c1 - c0);
+          ++e.runs;
+          e.stolen += c < K * tid / nt || c >= K * (tid + 1) / nt;
+        });
+        const auto t1 = Clock::now();
+#pragma omp barrier
+        const auto t2 = Clock::now();
+        for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
+        auto& th = profile_.threads[std::size_t(tid)];
+        th.chunks_s += secs(t0, t1);
+        th.barrier_s += secs(t1, t2);
+        th.blocks_s += secs(t2, Clock::now());
+      }
     }
   }
   for (const Chunk& ch : chunks_) {

@@ -143,6 +143,26 @@ class Simulation {
     double rebuild_search = 0;  ///< the part of `rebuild` spent finding the pairs
   };
   const PhaseSeconds& phase_seconds() const { return phase_; }
+  /// Timings of the force region with threads > 1, kept when set_force_profile(true) (off by
+  /// default: two clock reads per chunk and per thread and step otherwise). Per chunk: wall
+  /// seconds, interactions (bonds + contacts) and runs, and how many of the runs were stolen
+  /// (run by a thread other than the one whose run holds the chunk); per thread: seconds in its
+  /// chunks, at the barrier after them, and in its sphere blocks. A chunk's seconds per
+  /// interaction set against the other chunks' of the same run locate extra costs (a chunk that
+  /// shares spheres with another thread's) even on a machine whose cores change speed.
+  struct ForceProfile {
+    struct ChunkTimes {
+      double seconds = 0, interactions = 0;
+      std::size_t runs = 0, stolen = 0;
+    };
+    struct ThreadTimes {
+      double chunks_s = 0, barrier_s = 0, blocks_s = 0;
+    };
+    std::vector<ChunkTimes> chunks;
+    std::vector<ThreadTimes> threads;
+  };
+  void set_force_profile(bool on) { profile_on_ = on; }
+  const ForceProfile& force_profile() const { return profile_; }
 
   // ---- checkpoints (dem/checkpoint.cpp) ----
   /// Writes the whole dynamic state into GROUP (created) of F: spheres (x, v, ω, f, t), bonds
@@ -238,6 +258,8 @@ class Simulation {
   EnergyBook book_;
   bool book_started_ = false;
   PhaseSeconds phase_;
+  bool profile_on_ = false;
+  ForceProfile profile_;
 };
 
 }  // namespace pulvis::dem
