@@ -303,6 +303,29 @@ TEST_CASE("forces depend on the chunk count, not on which thread ran which chunk
   CHECK(std::memcmp(xa.data(), d.particles().x.data(), xa.size() * sizeof(Vec3)) != 0);
 }
 
+// The claiming protocol runs every chunk exactly once per step, whichever thread gets it: with
+// the force profile on, each chunk's run count equals the step count, and the interactions the
+// chunks processed in one step add up to the bonds and contacts of that step.
+TEST_CASE("every force chunk runs exactly once per step", "[dem][reproducibility]") {
+  Simulation s = impact_scene(8.0, 0.7, 3);  // 3 threads on 2 cores: claiming varies
+  s.set_force_profile(true);
+  // The lists a step's forces used are the ones it leaves (a rebuild comes before the forces).
+  auto records = [&] { return double(s.bonds().size() + s.contacts().size()); };
+  s.step();
+  const double r1 = records();
+  s.step();
+  const double r2 = records();
+  const auto& fp = s.force_profile();
+  REQUIRE(fp.chunks.size() == 12);  // K = 4 chunks per thread × 3 threads
+  double interactions = 0;
+  for (const auto& c : fp.chunks) {
+    CHECK(c.runs == 2);
+    interactions += c.interactions;
+  }
+  CHECK(fp.threads.size() == 3);
+  CHECK(interactions == r1 + r2);
+}
+
 TEST_CASE("unstable time steps and oversized spheres are refused", "[dem][refusal]") {
   Particles p;
   p.add_sphere(Vec3::Zero(), kR, kRho);
