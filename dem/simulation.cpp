@@ -374,30 +374,44 @@ std::size_t Simulation::contact_count() const {
 void Simulation::plan_chunks() {
   const int nt = threads_;
   const std::size_t n = p_.size();
+  const auto by_i = [](const auto& a, const auto& b) { return a.i < b.i; };
+  if (!std::is_sorted(bonds_.begin(), bonds_.end(), by_i) ||
+      !std::is_sorted(contacts_.begin(), contacts_.end(), by_i))
+    throw std::logic_error("Simulation: bonds and contacts must be sorted by first sphere");
+  // Work of sphere i's records (those with i first): an intact bond with its moments costs
+  // about twice a contact or a broken bond; prefix sums over i.
+  std::vector<std::uint64_t> work(n + 1, 0);
+  for (const Bond& b : bonds_) work[std::size_t(b.i) + 1] += b.intact ? 2 : 1;
+  for (const Contact& c : contacts_) work[std::size_t(c.i) + 1] += 1;
+  std::partial_sum(work.begin(), work.end(), work.begin());
   int K = nt == 1 ? 1 : chunks_per_thread_ * nt;
   std::size_t total = 0;
   for (;;) {
     chunks_.assign(std::size_t(K), Chunk{});
     total = 0;
+    std::size_t b = 0, q = 0;
+    std::int32_t s0 = 0;
     for (int c = 0; c < K; ++c) {
-      std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
-      const auto [b0, b1] = block_range(bonds_.size(), std::size_t(c), std::size_t(K));
-      for (std::size_t q = b0; q < b1; ++q) {
-        lo = std::min(lo, bonds_[q].i);
-        hi = std::max(hi, bonds_[q].j + 1);
-      }
-      const auto [c0, c1] = block_range(contacts_.size(), std::size_t(c), std::size_t(K));
-      for (std::size_t q = c0; q < c1; ++q) {
-        lo = std::min(lo, contacts_[q].i);
-        hi = std::max(hi, contacts_[q].j + 1);
-      }
       Chunk& ch = chunks_[std::size_t(c)];
-      if (lo < hi) {
-        ch.lo = lo;
-        ch.hi = hi;
-      }
+      // Sphere block [s0, s1): where the work's prefix sum reaches W·(c+1)/K.
+      const std::uint64_t target = work[n] * std::uint64_t(c + 1) / std::uint64_t(K);
+      const std::int32_t s1 =
+          c + 1 == K ? std::int32_t(n)
+                     : std::max(s0, std::int32_t(std::lower_bound(work.begin(), work.end(), target) -
+                                                 work.begin()));
+      std::int32_t hi = s1;
+      ch.b0 = b;
+      while (b < bonds_.size() && bonds_[b].i < s1) hi = std::max(hi, bonds_[b++].j + 1);
+      ch.b1 = b;
+      ch.c0 = q;
+      while (q < contacts_.size() && contacts_[q].i < s1) hi = std::max(hi, contacts_[q++].j + 1);
+      ch.c1 = q;
+      ch.s0 = s0;
+      ch.s1 = s1;
+      ch.hi = hi;
       ch.off = total;
-      if (c > 0) total += std::size_t(ch.hi - ch.lo);  // chunk 0 sums into the spheres
+      total += std::size_t(ch.hi - ch.s1);  // the spill: j beyond the block
+      s0 = s1;
     }
     if (K <= nt || total <= 3 * n) break;
     K = std::max(nt, K / 2);
@@ -455,29 +469,21 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
   if (!chunks_valid_) plan_chunks();
   const int K = int(chunks_.size());
 
-  // Chunk c: the bonds and contacts [count·c/K, count·(c+1)/K); chunk 0 sums straight into the
-  // spheres, the others into their buffer segments (sphere i at F[i - lo]).
+  // Chunk c: the bonds and contacts of the spheres i in its block [s0, s1) (j > i). Their
+  // forces on the block go straight into the spheres (zeroed first: no other chunk writes
+  // there), those on j >= s1 into the chunk's spill segment, sphere j at Fs[j - s1].
   auto run_chunk = [&](int cidx) {
     Chunk& ch = chunks_[std::size_t(cidx)];
-    Vec3 *F, *T;
-    std::ptrdiff_t shift = 0;
-    if (cidx == 0) {
-      // Its own range only: the spheres beyond are zeroed by the sphere blocks, whose thread
-      // then sums them (zeroing them all here pulled the other thread's lines every step).
-      const std::size_t z = K == 1 ? n : std::size_t(ch.hi);
-      F = p_.f.data();
-      T = p_.t.data();
-      std::fill(F, F + z, Vec3::Zero());
-      std::fill(T, T + z, Vec3::Zero());
-    } else {
-      F = chunk_f_.data() + ch.off;
-      T = chunk_t_.data() + ch.off;
-      shift = ch.lo;
-      std::fill(F, F + (ch.hi - ch.lo), Vec3::Zero());
-      std::fill(T, T + (ch.hi - ch.lo), Vec3::Zero());
-    }
-    const auto [b0, b1] = block_range(bonds_.size(), std::size_t(cidx), std::size_t(K));
-    const auto [c0, c1] = block_range(contacts_.size(), std::size_t(cidx), std::size_t(K));
+    Vec3* const F = p_.f.data();
+    Vec3* const T = p_.t.data();
+    std::fill(F + ch.s0, F + ch.s1, Vec3::Zero());
+    std::fill(T + ch.s0, T + ch.s1, Vec3::Zero());
+    const std::int32_t s1 = ch.s1;
+    Vec3* const Fs = chunk_f_.data() + ch.off;
+    Vec3* const Ts = chunk_t_.data() + ch.off;
+    std::fill(Fs, Fs + (ch.hi - s1), Vec3::Zero());
+    std::fill(Ts, Ts + (ch.hi - s1), Vec3::Zero());
+    const std::size_t b0 = ch.b0, b1 = ch.b1, c0 = ch.c0, c1 = ch.c1;
     KernelEnergy ke;
     double released = 0, cell_work = 0;
     ch.events.clear();
@@ -488,8 +494,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
     // lies along n (no arm torque) and it has no moment.
     auto sweep = [&](auto* recs, std::ptrdiff_t q0, std::ptrdiff_t q1, auto with_torque,
-                     auto&& apart, auto&& act) {
+                     auto spill, auto&& apart, auto&& act) {
       constexpr bool WithTorque = decltype(with_torque)::value;
+      constexpr bool Spill = decltype(spill)::value;  // false: every j < s1
       for (std::ptrdiff_t q = q0; q < q1; ++q) {
         auto& c = recs[q];
         const int i = c.i, j = c.j;
@@ -505,12 +512,18 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         if (apart(c, d2, r, vj - v[i])) continue;
         const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
         const auto [force, moment] = act(c, g);
-        F[i - shift] -= force;
-        F[j - shift] += force;
+        // j's sums: in the block or in the spill, chosen without a branch (which one changes
+        // unpredictably near the end of the block).
+        const bool own = !Spill || j < s1;
+        const std::ptrdiff_t jo = own ? j : j - s1;
+        Vec3* const Fb = own ? F : Fs;
+        F[i] -= force;
+        Fb[jo] += force;
         if constexpr (WithTorque) {
           const Vec3 nxf = g.n.cross(force);
-          T[i - shift] -= g.arm_i_m * nxf + moment;
-          T[j - shift] += moment - g.arm_j_m * nxf;
+          Vec3* const Tb = own ? T : Ts;
+          T[i] -= g.arm_i_m * nxf + moment;
+          Tb[jo] += moment - g.arm_j_m * nxf;
         }
         if constexpr (Deform) cell_work -= force.dot(L * s) * dt;
       }
@@ -519,8 +532,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       Vec3 force, moment;
     };
 
+    auto sweeps = [&](auto spill) {
     sweep(
-        bonds, b0, b1, std::true_type{},
+        bonds, std::ptrdiff_t(b0), std::ptrdiff_t(b1), std::true_type{}, spill,
         [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
           if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
           b.fn = 0;
@@ -540,7 +554,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         });
 
     sweep(
-        contacts, c0, c1, std::bool_constant<Friction>{},
+        contacts, std::ptrdiff_t(c0), std::ptrdiff_t(c1), std::bool_constant<Friction>{}, spill,
         [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
           const double rs = R[c.i] + R[c.j];
           if (d2 < rs * rs) return false;
@@ -554,6 +568,11 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         [&](Contact& c, const PairGeometry& g) {
           return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
         });
+    };
+    if (ch.hi > s1)
+      sweeps(std::true_type{});
+    else
+      sweeps(std::false_type{});  // one thread, or nothing beyond the block: no test per record
     ch.friction_J = ke.friction_J;
     ch.viscous_J = ke.viscous_J;
     ch.released_J = released;
@@ -567,21 +586,16 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     // Sphere block c adds to what chunk 0 summed into it the segments that cover it, in chunk
     // order, and then runs what only needs a sphere's own force (planes, integration).
     auto finish_block = [&](int tid, int c) {
-      const auto [b0, b1] = block_range(n, std::size_t(c), std::size_t(K));
-      const std::ptrdiff_t s0 = std::ptrdiff_t(b0), s1 = std::ptrdiff_t(b1);
-      for (std::ptrdiff_t p = std::max<std::ptrdiff_t>(s0, chunks_[0].hi); p < s1; ++p) {
-        p_.f[std::size_t(p)].setZero();  // beyond chunk 0's range
-        p_.t[std::size_t(p)].setZero();
-      }
-      for (std::size_t q = 1; q < chunks_.size(); ++q) {
-        const Chunk& ch = chunks_[q];
-        const std::ptrdiff_t lo = std::max<std::ptrdiff_t>(s0, ch.lo);
-        const std::ptrdiff_t hi = std::min<std::ptrdiff_t>(s1, ch.hi);
-        const Vec3* Fc = chunk_f_.data() + ch.off;
-        const Vec3* Tc = chunk_t_.data() + ch.off;
-        for (std::ptrdiff_t p = lo; p < hi; ++p) {
-          p_.f[std::size_t(p)] += Fc[p - ch.lo];
-          p_.t[std::size_t(p)] += Tc[p - ch.lo];
+      const Chunk& ch = chunks_[std::size_t(c)];
+      const std::int32_t s0 = ch.s0, s1 = ch.s1;
+      for (int d = 0; d < c; ++d) {
+        const Chunk& dc = chunks_[std::size_t(d)];
+        const std::int32_t lo = std::max(s0, dc.s1), hi = std::min(s1, dc.hi);
+        const Vec3* Fc = chunk_f_.data() + dc.off;
+        const Vec3* Tc = chunk_t_.data() + dc.off;
+        for (std::int32_t p = lo; p < hi; ++p) {
+          p_.f[std::size_t(p)] += Fc[p - dc.s1];
+          p_.t[std::size_t(p)] += Tc[p - dc.s1];
         }
       }
       after(tid, c, s0, s1);
@@ -611,9 +625,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           run_chunk(c);
           auto& e = profile_.chunks[std::size_t(c)];
           e.seconds += secs(a, Clock::now());
-          const auto [b0, b1] = block_range(bonds_.size(), std::size_t(c), std::size_t(K));
-          const auto [c0, c1] = block_range(contacts_.size(), std::size_t(c), std::size_t(K));
-          e.interactions += double(b1 - b0 + c1 - c0);
+          const Chunk& ch = chunks_[std::size_t(c)];
+          e.interactions += double(ch.b1 - ch.b0 + ch.c1 - ch.c0);
           ++e.runs;
           e.stolen += c < K * tid / nt || c >= K * (tid + 1) / nt;
         });

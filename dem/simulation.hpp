@@ -228,19 +228,22 @@ class Simulation {
   int prepared_threads_ = 0;  // threads_ when prepare_first_step last ran
 
   // The work split of compute_forces. With one thread there is one chunk, summed straight into
-  // the spheres' forces. With nt > 1 threads the bonds and the contacts (both sorted by sphere
-  // index) are cut into K = chunks_per_thread_·nt chunks [count·c/K, count·(c+1)/K) and the
-  // spheres into K blocks [n·c/K, n·(c+1)/K); threads claim chunks (for_each_claimed), so a
-  // faster core takes more of them. Chunk 0 sums straight into the spheres' forces (zeroed
-  // first over its range [lo, hi); the sphere blocks zero the rest), every other chunk c into its own segment of chunk_f_/chunk_t_, which covers the
-  // sphere range [lo, hi) its records touch; once all are done, each sphere adds the segments
-  // that cover it in chunk order: the result does not depend on which thread ran which chunk
-  // (bit-identical for a given thread count). In a spatial order (spatially_ordered) the
-  // segments overlap only near chunk boundaries; a plan whose segments add up to more than 3·n
-  // spheres (periodic images join distant indices) uses fewer chunks.
+  // the spheres' forces. With nt > 1 threads the spheres are cut into K = chunks_per_thread_·nt
+  // blocks [s0, s1) of about equal interaction work, and chunk c is the bonds and contacts whose
+  // first sphere i lies in block c (both lists are sorted by i, and j > i). A chunk zeroes and
+  // sums the forces of its own block in place (no other chunk writes there) and those on j >= s1
+  // into its spill segment of chunk_f_/chunk_t_, over [s1, hi). Threads claim chunks
+  // (for_each_claimed), so a faster core takes more of them; after a barrier each block adds the
+  // spills of the earlier chunks that reach it, in chunk order, then runs what only needs a
+  // sphere's own force (planes, integration). The result does not depend on which thread ran
+  // which chunk (bit-identical for a given K). In a spatial order (spatially_ordered) a spill
+  // reaches about one slab ahead; a plan whose spills add up to more than 3·n spheres (periodic
+  // images join distant indices) uses fewer chunks.
   struct Chunk {
-    std::int32_t lo = 0, hi = 0;  // sphere range of the records
-    std::size_t off = 0;          // segment start in chunk_f_, chunk_t_
+    std::int32_t s0 = 0, s1 = 0;  // its sphere block: the records' first spheres i
+    std::int32_t hi = 0;          // past the records' last j (>= s1): spill [s1, hi)
+    std::size_t b0 = 0, b1 = 0, c0 = 0, c1 = 0;  // its bonds and contacts
+    std::size_t off = 0;          // spill start in chunk_f_, chunk_t_
     double friction_J = 0, viscous_J = 0, released_J = 0, cell_J = 0;
     std::vector<BrokenBond> events;
   };
