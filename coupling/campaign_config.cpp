@@ -103,6 +103,15 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
   if (energy_keys != 1)
     cp.fail(cp.has("speeds_m_s") ? "speeds_m_s" : "energies_J_per_kg", "",
             "exactly one of energies_J_per_kg, speeds_m_s and energy_range_J_per_kg");
+  // The impact speed of energy W, refused above the impact scene's limit under KEY, the key that
+  // listed W (energy_range_J_per_kg, extra_energies_J_per_kg or energies_J_per_kg).
+  auto check_speed = [&](const char* key, double W) {
+    const double v = impact_speed_m_s(W, s.target);
+    if (v > kMaxSpeed_m_s)
+      cp.fail(key, fmt(W),
+              "energies whose impact speed is <= 1000 m/s (this one needs " + fmt(v) + " m/s)");
+    return v;
+  };
   if (cp.has("extra_energies_J_per_kg") && !cp.has("energy_range_J_per_kg"))
     cp.fail("extra_energies_J_per_kg", "", "only together with energy_range_J_per_kg = [lo, hi]");
   if (cp.has("energies_per_size") && !cp.has("energy_range_J_per_kg"))
@@ -122,6 +131,7 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
                       : preset->energies_per_size;
     note(!cp.has("energies_per_size"), "energies_per_size = " + std::to_string(n));
     std::vector<double> energies = geometric_values(range[0], range[1], n);
+    for (double W : energies) check_speed("energy_range_J_per_kg", W);
     if (cp.has("extra_energies_J_per_kg")) {
       // Fixed energies added to the range's (e.g. where t10 is wanted beyond a threshold range),
       // whatever the count energies_per_size; all sorted ascending.
@@ -132,17 +142,14 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
           if (std::abs(W - R) <= 1e-9 * R)
             cp.fail("extra_energies_J_per_kg", fmt(W),
                     "energies distinct from those of energy_range_J_per_kg and each other");
+        check_speed("extra_energies_J_per_kg", W);
         energies.push_back(W);
       }
       std::sort(energies.begin(), energies.end());
     }
     for (double W : energies) {
-      const double v = impact_speed_m_s(W, s.target);
-      if (v > kMaxSpeed_m_s)
-        cp.fail("energy_range_J_per_kg", fmt(W),
-                "energies whose impact speed is <= 1000 m/s (this one needs " + fmt(v) + " m/s)");
       c.grid.W_m_J_per_kg.push_back(W);
-      c.speeds_m_s.push_back(v);
+      c.speeds_m_s.push_back(impact_speed_m_s(W, s.target));
     }
   } else if (cp.has("speeds_m_s")) {
     c.speeds_given = true;
@@ -158,11 +165,7 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
       cp.fail("energies_J_per_kg", "[]", "a non-empty list of energies in J/kg");
     for (double W : c.grid.W_m_J_per_kg) {
       if (!(W > 0)) cp.fail("energies_J_per_kg", fmt(W), "positive energies in J/kg");
-      const double v = impact_speed_m_s(W, s.target);
-      if (v > kMaxSpeed_m_s)
-        cp.fail("energies_J_per_kg", fmt(W),
-                "energies whose impact speed is <= 1000 m/s (this one needs " + fmt(v) + " m/s)");
-      c.speeds_m_s.push_back(v);
+      c.speeds_m_s.push_back(check_speed("energies_J_per_kg", W));
     }
   }
   if (!cp.has("repeats") && !preset)

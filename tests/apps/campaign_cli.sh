@@ -37,6 +37,10 @@ expect_input_error both_lists campaign.speeds_m_s "$(sed 's/^repeats = .*/repeat
 expect_input_error bad_fidelity campaign.fidelity "$(sed 's/^repeats = .*/repeats = 2\nfidelity = "quick"/' <<<"$base")"
 expect_input_error both_radius_keys campaign.spheres_across \
   "$(sed 's/^repeats = .*/repeats = 2\nsphere_radius_um = 100\nspheres_across = 4/' <<<"$base")"
+# An extra energy beyond the 1000 m/s impact limit (plane: v = sqrt(2 W) = 1095 m/s for 600000
+# J/kg) is reported under extra_energies_J_per_kg with its value, not under the range's key.
+expect_input_error extra_too_fast "campaign.extra_energies_J_per_kg' = 600000: expected energies whose impact speed is <= 1000 m/s" \
+  "$(sed 's/^energies_J_per_kg = .*/energy_range_J_per_kg = [2, 3000]\nenergies_per_size = 2\nextra_energies_J_per_kg = [600000]/' <<<"$base")"
 # --fidelity on the command line: an unknown name is one line naming the option, exit 2.
 set +e
 "$cb" campaign "$tiny" --fidelity quick -o "$tmp/out_cli_fidelity" --no-progress >/dev/null 2>"$tmp/cli_fidelity.err"

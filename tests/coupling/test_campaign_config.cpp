@@ -116,6 +116,49 @@ TEST_CASE("campaign config: bad input names the key") {
   CHECK(input_error_key(config(kGood) + "\nmaterial_file = \"x.toml\"\n") != "(accepted)");
 }
 
+TEST_CASE("campaign config: an energy beyond 1000 m/s is reported under the key that lists it") {
+  // Against a plane v = sqrt(2 W) (MODEL.md §1.11): 600000 J/kg needs sqrt(1.2e6) = 1095.4 m/s,
+  // above the 1000 m/s limit of an impact scene; 200000 J/kg needs 632.5 m/s and is accepted.
+  auto with_energies = [](const std::string& energy_lines) {
+    std::string s = kGood;
+    const std::string from = "energies_J_per_kg = [50, 200, 800]";
+    s.replace(s.find(from), from.size(), energy_lines);
+    return config(s);
+  };
+  auto error_of = [](const std::string& text) -> std::string {
+    try {
+      read(text);
+    } catch (const pulvis::InputError& e) {
+      return e.key() + " | " + e.what();
+    }
+    return "(accepted)";
+  };
+  auto check_names = [&](const std::string& text, const std::string& key,
+                         const std::string& value) {
+    const std::string m = error_of(text);
+    INFO(m);
+    CHECK(m.rfind(key + " | ", 0) == 0);  // the key of the exception
+    CHECK(m.find("campaign_test.toml: key '" + key + "' = " + value) != std::string::npos);
+    CHECK(m.find("<= 1000 m/s") != std::string::npos);
+  };
+  const std::string range = "energy_range_J_per_kg = [10, 1000]\nenergies_per_size = 3\n";
+  // One of the extra energies is too fast: the message names extra_energies_J_per_kg, not the
+  // (acceptable) range.
+  check_names(with_energies(range + "extra_energies_J_per_kg = [200000, 600000]"),
+              "campaign.extra_energies_J_per_kg", "600000");
+  CHECK(error_of(with_energies(range + "extra_energies_J_per_kg = [200000]")) == "(accepted)");
+  // The range itself too fast (its upper end), with acceptable extras.
+  check_names(with_energies("energy_range_J_per_kg = [10, 600000]\nenergies_per_size = 3\n"
+                            "extra_energies_J_per_kg = [5]"),
+              "campaign.energy_range_J_per_kg", "600000");
+  // The explicit forms report their own key.
+  check_names(with_energies("energies_J_per_kg = [50, 600000]"), "campaign.energies_J_per_kg",
+              "600000");
+  const std::string fast_speed = error_of(with_energies("speeds_m_s = [10, 1001]"));
+  CHECK(fast_speed.find("campaign_test.toml: key 'campaign.speeds_m_s' = 1001: expected speeds "
+                        "in (0, 1000] m/s") != std::string::npos);
+}
+
 TEST_CASE("campaign hash: follows result-relevant values, not comments or threads") {
   const CampaignConfig a = read(config(kGood, "[run]\nthreads = 1\n"));
   const CampaignConfig b = read("# a comment\n" + config(kGood, "[run]\nthreads = 2\n"));
