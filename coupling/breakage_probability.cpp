@@ -11,6 +11,7 @@
 #include <string>
 
 #include "common/error.hpp"
+#include "common/toml_util.hpp"
 
 namespace pulvis::coupling {
 
@@ -167,6 +168,18 @@ double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, do
   return sum;
 }
 
+std::string standard_errors_note(const ProbabilityFit& fit) {
+  if (fit.standard_errors_available) return "";
+  const std::string why =
+      fit.information_singular
+          ? "the best threshold x*W_m,min = " + format_number(fit.x_w_min_J_m_per_kg) +
+                " J m/kg sits on the x*W_m of a cell with no break (a kink of -ln L), where the "
+                "observed information is not positive definite"
+          : "they are not finite";
+  return "no standard errors for f_Mat and x*W_m,min: " + why +
+         "; use the 95% profile-likelihood intervals (more energies near the threshold help)";
+}
+
 ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cells) {
   gsl_quiet();
   std::size_t trials = 0, broken = 0;
@@ -263,6 +276,7 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     fit.information_singular = true;
     fit.f_mat_se = fit.x_w_min_se = fit.correlation = std::numeric_limits<double>::quiet_NaN();
   }
+  fit.standard_errors_available = std::isfinite(fit.f_mat_se) && std::isfinite(fit.x_w_min_se);
 
   // Profile likelihood. For fixed f the NLL is convex in C (z linear in C, L convex in z), and
   // for fixed C convex in f: the inner minimizations are unimodal, golden section is exact enough.

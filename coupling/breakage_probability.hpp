@@ -6,6 +6,7 @@
 // profile-likelihood intervals; per-cell binomial confidence intervals (Wilson, Clopper-Pearson).
 // Units: f_Mat in kg/(J m), C = x_w_min in J m/kg, x in m, W_m in J/kg.
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "coupling/impact_outcome.hpp"
@@ -56,7 +57,13 @@ struct ProbabilityFit {
   /// True when the optimum sits at x_w_min = 0 (the data show no threshold): the SE of x_w_min
   /// then describes a one-sided quantity and should be read with the profile interval.
   bool x_w_min_at_bound = false;
+  /// True iff f_mat_se and x_w_min_se are finite (false with information_singular): the flag
+  /// kernels.h5 stores as `standard_errors_available`.
+  bool standard_errors_available = true;
 };
+
+/// "" when FIT has standard errors, else one line saying why not and what still holds.
+std::string standard_errors_note(const ProbabilityFit& fit);
 
 /// Negative log-likelihood of CELLS under (f_mat, x_w_min): sum over cells of
 /// -broken ln P - (n - broken) ln(1 - P), up to the constant binomial coefficients.

@@ -9,6 +9,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
+#include "common/toml_util.hpp"
 #include "common/version.hpp"
 
 namespace pulvis::coupling {
@@ -96,6 +97,8 @@ void write_kernels_h5(const fs::path& file, const Kernels& k) {
     f.set_attr("/", "f_mat_x_w_min_correlation", p.correlation);
     f.set_attr("/", "neg_log_likelihood", p.neg_log_likelihood);
     f.set_attr("/", "x_w_min_at_bound", std::int64_t{p.x_w_min_at_bound ? 1 : 0});
+    f.set_attr("/", "standard_errors_available",
+               std::int64_t{p.standard_errors_available ? 1 : 0});
     f.set_attr("/", "trials", static_cast<std::int64_t>(p.trials));
     f.set_attr("/", "A", k.jk.A);
     f.set_attr("/", "b", k.jk.b_per_kWh_per_t);
@@ -176,6 +179,17 @@ Kernels read_kernels(const fs::path& file) {
   p.correlation = f.attr_double("/", "f_mat_x_w_min_correlation");
   p.neg_log_likelihood = f.attr_double("/", "neg_log_likelihood");
   p.x_w_min_at_bound = f.attr_int("/", "x_w_min_at_bound") != 0;
+  // Files before standard_errors_available: the SEs are available iff they are finite.
+  const bool se_finite = std::isfinite(p.f_mat_se) && std::isfinite(p.x_w_min_se);
+  p.standard_errors_available = f.has_attr("/", "standard_errors_available")
+                                    ? f.attr_int("/", "standard_errors_available") != 0
+                                    : se_finite;
+  if (p.standard_errors_available != se_finite)
+    throw InputError(name, "standard_errors_available",
+                     std::string(p.standard_errors_available ? "1" : "0") + " with f_mat_se = " +
+                         format_number(p.f_mat_se) + ", x_w_min_se = " +
+                         format_number(p.x_w_min_se),
+                     "1 exactly when both standard errors are finite");
   p.trials = static_cast<std::size_t>(f.attr_int("/", "trials"));
   k.jk.A = f.attr_double("/", "A");
   k.jk.b_per_kWh_per_t = f.attr_double("/", "b");
@@ -287,6 +301,9 @@ void write_kernels_summary(const fs::path& file, const Kernels& k) {
         << p.f_mat_ci_high << "), x_w_min_J_m_per_kg = " << p.x_w_min_J_m_per_kg << " (se "
         << p.x_w_min_se << ", 95% " << p.x_w_min_ci_low << " .. " << p.x_w_min_ci_high << ")"
         << (p.x_w_min_at_bound ? ", at the bound 0" : "") << '\n';
+    out << "# standard_errors_available = " << (p.standard_errors_available ? 1 : 0);
+    if (!p.standard_errors_available) out << " (" << standard_errors_note(p) << ")";
+    out << '\n';
     out << "# t10 = A (1 - exp(-b E_cs)), E_cs in kWh/t: A = " << k.jk.A << " (se " << k.jk.A_se
         << "), b_per_kWh_per_t = " << k.jk.b_per_kWh_per_t << " (se " << k.jk.b_se << ")\n";
     out << "# P_ci: Wilson 95 %; t10_mean over the broken impacts (empty: none broke)\n";

@@ -200,6 +200,8 @@ int run_campaign_command(const CampaignArgs& a) {
             << "], x*W_m,min = " << format_number(p.x_w_min_J_m_per_kg) << " J m/kg [95% "
             << format_number(p.x_w_min_ci_low) << ", " << format_number(p.x_w_min_ci_high)
             << "] from " << k.impacts << " impacts (" << k.broken << " broken)\n";
+  if (!p.standard_errors_available)
+    std::cerr << "calibrate_breakage campaign: warning: " << standard_errors_note(p) << '\n';
   std::cout << "t10 = A (1 - exp(-b E_cs)): A = " << format_number(k.jk.A)
             << ", b = " << format_number(k.jk.b_per_kWh_per_t) << " t/kWh (rmse "
             << format_number(k.jk.rmse) << ", " << k.jk.points << " broken impacts)\n";

@@ -89,6 +89,11 @@ TEST_CASE("The maximum-likelihood fit recovers f_Mat and x W_m,min; SE shrinks a
       CHECK(std::abs(fit.f_mat_kg_per_J_m - f) < 3 * fit.f_mat_se);
       CHECK(std::abs(fit.x_w_min_J_m_per_kg - C) < 3 * fit.x_w_min_se);
       CHECK_FALSE(fit.x_w_min_at_bound);
+      // A smooth optimum: finite, positive SEs, so the flag says they are available.
+      CHECK(std::isfinite(fit.f_mat_se));
+      CHECK(fit.x_w_min_se > 0);
+      CHECK(fit.standard_errors_available);
+      CHECK(standard_errors_note(fit).empty());
       CHECK(fit.trials == static_cast<std::size_t>(18 * n));
       // The profile interval contains the estimate. With 160 trials per cell the likelihood is
       // nearly quadratic and the interval spans about +-1.96 SE; with 40 it is not (C is bounded
@@ -163,6 +168,12 @@ TEST_CASE("An optimum on a kink of -ln L (threshold at an unbroken cell) still g
     CHECK(std::isnan(fit.f_mat_se));
   else
     CHECK(fit.f_mat_se > 0);
+  // The flag follows the SEs themselves: available iff both are finite. (With the values above
+  // they come out NaN; kernels.h5 and the campaign's warning rely on the flag.)
+  const bool finite = std::isfinite(fit.f_mat_se) && std::isfinite(fit.x_w_min_se);
+  CHECK(fit.standard_errors_available == finite);
+  CHECK(standard_errors_note(fit).empty() == finite);
+  if (!finite) CHECK_THAT(standard_errors_note(fit), Catch::Contains("profile-likelihood"));
   // Independent truth: brute force over a grid of (ln f, C). The fit is at least as good as
   // the best grid point (up to the grid's last digits) and lies near it.
   double best = 1e300, best_f = 0, best_C = 0;

@@ -283,6 +283,79 @@ TEST_CASE("kernels.h5 round trip; truncated file, missing attribute and another 
   fs::remove_all(dir);
 }
 
+namespace {
+// Root attribute standard_errors_available of FILE, or -1 when it is absent.
+std::int64_t se_flag_in(const fs::path& file) {
+  const auto f = pulvis::H5File::open_read(file.string());
+  return f.has_attr("/", "standard_errors_available")
+             ? f.attr_int("/", "standard_errors_available")
+             : -1;
+}
+// Rewrites the flag of FILE with raw HDF5 calls: absent (VALUE < 0, a file of an older writer)
+// or VALUE.
+void set_se_flag(const fs::path& file, std::int64_t value) {
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  if (H5Aexists(f, "standard_errors_available") > 0)
+    REQUIRE(H5Adelete(f, "standard_errors_available") >= 0);
+  if (value >= 0) {
+    const hid_t space = H5Screate(H5S_SCALAR);
+    const hid_t a =
+        H5Acreate2(f, "standard_errors_available", H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(a >= 0);
+    REQUIRE(H5Awrite(a, H5T_NATIVE_INT64, &value) >= 0);
+    H5Aclose(a);
+    H5Sclose(space);
+  }
+  REQUIRE(H5Fclose(f) >= 0);
+}
+std::string summary_text(const fs::path& dir) {
+  std::ifstream in(dir / "kernels_summary.csv");
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, older files too") {
+  // The truth is the SEs themselves: the flag is 1 exactly when both are finite.
+  const fs::path dir = fresh_dir("kernels_se_flag");
+  const Kernels normal = build_kernels(synthetic_outcomes(77));  // 12 per cell: smooth optimum
+  REQUIRE(std::isfinite(normal.probability.f_mat_se));
+  REQUIRE(std::isfinite(normal.probability.x_w_min_se));
+  // The kink case of test_breakage_probability.cpp (a fast fidelity-study campaign, 1.2 mm: 0/2,
+  // 1/2, 1/2, 2/2, 2/2 broken at 3, 5.48, 10, 20, 100 J/kg): the best threshold sits on the
+  // unbroken 3 J/kg cell and the SEs come out NaN.
+  Kernels kink = normal;
+  const double x = 1.2e-3;
+  kink.probability = fit_breakage_probability({{x, 3, 1, 2, 0},
+                                               {x, 3 * std::sqrt(10.0 / 3), 1, 2, 1},
+                                               {x, 10, 1, 2, 1},
+                                               {x, 20, 1, 2, 2},
+                                               {x, 100, 1, 2, 2}});
+  REQUIRE(std::isnan(kink.probability.f_mat_se));
+  write_kernels(dir / "normal", normal);
+  write_kernels(dir / "kink", kink);
+  const fs::path normal_h5 = dir / "normal" / "kernels.h5", kink_h5 = dir / "kink" / "kernels.h5";
+  CHECK(se_flag_in(normal_h5) == 1);
+  CHECK(se_flag_in(kink_h5) == 0);
+  CHECK(read_kernels(normal_h5).probability.standard_errors_available);
+  CHECK_FALSE(read_kernels(kink_h5).probability.standard_errors_available);
+  CHECK(summary_text(dir / "normal").find("\n# standard_errors_available = 1\n") !=
+        std::string::npos);
+  CHECK(summary_text(dir / "kink").find("\n# standard_errors_available = 0 (no standard errors") !=
+        std::string::npos);
+
+  // A file of an older writer, without the attribute: available iff the SEs are finite.
+  set_se_flag(normal_h5, -1);
+  set_se_flag(kink_h5, -1);
+  REQUIRE(se_flag_in(kink_h5) == -1);
+  CHECK(read_kernels(normal_h5).probability.standard_errors_available);
+  CHECK_FALSE(read_kernels(kink_h5).probability.standard_errors_available);
+  // A flag that contradicts the SEs is a damaged file.
+  set_se_flag(kink_h5, 1);
+  CHECK_THROWS_WITH(read_kernels(kink_h5), Catch::Contains("standard_errors_available"));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("A case file round-trips exactly; a truncated one is an input error") {
   const fs::path dir = fresh_dir("case_io");
   auto o = synthetic_outcomes(3)[47];  // 4 mm, 320 J/kg: broken with ten fragments
