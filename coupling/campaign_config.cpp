@@ -117,6 +117,9 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
   if (cp.has("energies_per_size") && !cp.has("energy_range_J_per_kg"))
     cp.fail("energies_per_size", std::to_string(cp.get_int("energies_per_size")),
             "only together with energy_range_J_per_kg = [lo, hi]");
+  c.energy_key = cp.key_path(cp.has("energy_range_J_per_kg") ? "energy_range_J_per_kg"
+                             : cp.has("speeds_m_s")          ? "speeds_m_s"
+                                                             : "energies_J_per_kg");
   if (cp.has("energy_range_J_per_kg")) {
     // n energies geometric in [lo, hi]: n from energies_per_size, else the preset.
     const std::vector<double> range = cp.get_double_array("energy_range_J_per_kg");

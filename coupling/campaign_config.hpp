@@ -36,6 +36,10 @@ struct CampaignConfig {
   /// (MODEL.md §1.11), or the given speeds_m_s when the config lists speeds.
   std::vector<double> speeds_m_s;
   bool speeds_given = false;
+  /// The dotted key the energies came from: campaign.energies_J_per_kg, campaign.speeds_m_s or
+  /// campaign.energy_range_J_per_kg (with or without extra_energies_J_per_kg). Messages about
+  /// the energies (e.g. none of them breaks) name it: it is the key to change.
+  std::string energy_key;
   /// Everything of an impact but the agglomerate diameter, packing seed, speed and orientation,
   /// which each case sets. threads = 1: a campaign runs cases in parallel, not one DEM.
   dem::ImpactSpec impact;

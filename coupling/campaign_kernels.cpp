@@ -1,5 +1,6 @@
 #include "coupling/campaign_kernels.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +12,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
+#include "common/toml_util.hpp"
 #include "common/version.hpp"
 #include "coupling/kernels_file.hpp"
 #include "dem/scene_config.hpp"
@@ -29,6 +31,20 @@ std::string provenance(const CampaignConfig& c, const CampaignRecord& rec) {
   if (!c.material_file.empty()) o << ", material " << c.material_file;
   o << '\n';
   return o.str();
+}
+
+// "3-10 J/kg (2.449-4.472 m/s), sizes 0.8-1.2 mm": the campaign's energies (and speeds, when the
+// config gave speeds) and sizes, for messages about what the impacts showed.
+std::string energies_seen(const CampaignConfig& c) {
+  auto span = [](const std::vector<double>& v, double scale, const char* unit) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    std::string s = format_number(*lo * scale, 4);
+    if (*hi != *lo) s += "-" + format_number(*hi * scale, 4);
+    return s + " " + unit;
+  };
+  std::string s = span(c.grid.W_m_J_per_kg, 1, "J/kg");
+  if (c.speeds_given) s += " (" + span(c.speeds_m_s, 1, "m/s") + ")";
+  return s + ", size" + (c.grid.sizes_m.size() > 1 ? "s " : " ") + span(c.grid.sizes_m, 1e3, "mm");
 }
 
 // gnuplot on PATH (plots are optional: a missing gnuplot is reported, not an error).
@@ -69,16 +85,20 @@ CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c, const fs
   write_outcomes_table_csv(outcomes_csv, outcomes, prov);  // before the fits: kept if they fail
 
   // The fits need both outcomes (MODEL §2: a binomial likelihood has no optimum otherwise) and
-  // at least two breaking impacts for t10(E).
-  if (rep.broken == 0)
-    throw InputError(c.file, "campaign.energies_J_per_kg",
-                     "(none of " + std::to_string(rep.impacts) + " impacts broke)",
-                     "energies high enough that some impacts break");
-  if (rep.broken == rep.impacts)
-    throw InputError(c.file, "campaign.energies_J_per_kg",
-                     "(all " + std::to_string(rep.impacts) + " impacts broke)",
-                     "energies low enough that some impacts survive (the threshold x*W_m,min "
-                     "needs unbroken impacts)");
+  // at least two breaking impacts for t10(E). Named: the key the config listed its energies
+  // under, what was seen (at which energies and sizes) and what would identify the fit.
+  if (rep.broken == 0 || rep.broken == rep.impacts) {
+    const bool none = rep.broken == 0;
+    throw InputError(
+        c.file, c.energy_key.empty() ? "campaign.energies_J_per_kg" : c.energy_key,
+        "(" + std::string(none ? "none of " : "all ") + std::to_string(rep.impacts) +
+            " impacts broke at " + energies_seen(c) + ")",
+        std::string("energies spanning the breakage transition, some impacts broken and some "
+                    "not: ") +
+            (none ? "add higher energies, where some impacts break"
+                  : "add lower energies, where some impacts survive (the threshold x*W_m,min "
+                    "needs unbroken impacts)"));
+  }
   if (rep.broken < 2)
     throw InputError(c.file, "campaign.repeats", "(only one impact broke)",
                      "more repeats or energies: the t10 fit needs two broken impacts");

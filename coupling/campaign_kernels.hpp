@@ -27,7 +27,8 @@ struct CampaignKernelsOptions {
 
 /// Reads all cases of C from DIR (collect_outcomes: a missing or foreign case is an InputError),
 /// fits and writes the kernels. Data that cannot identify a fit (no broken or no unbroken impact,
-/// fewer than two broken impacts for t10) is an InputError that says which energies to add.
+/// fewer than two broken impacts for t10) is an InputError that says which energies to add; for
+/// no broken or no unbroken impact it names C.energy_key and the energies and sizes seen.
 CampaignKernelsReport extract_campaign_kernels(const CampaignConfig& c,
                                                const std::filesystem::path& dir,
                                                const CampaignKernelsOptions& options = {});

@@ -105,6 +105,30 @@ set -e
 [ "$rc" -eq 2 ] || fail "changed config: exit code $rc, expected 2"
 grep -q "$tmp/full" "$tmp/changed.err" || fail "changed config: message does not name the folder"
 grep -q "different configuration" "$tmp/changed.err" || fail "changed config: unclear message"
+# Energies that miss the breakage transition (ci_tiny: 2 J/kg never breaks, 3000 J/kg shatters):
+# exit 2 and a last stderr line naming the config, the key the energies came from, what was seen
+# and what is expected. The source packing is cached above, so each run takes a fraction of a second.
+expect_fit_refused() {
+  local name=$1 key=$2 seen=$3 text=$4
+  printf '%s\n' "$text" >"$tmp/$name.toml"
+  set +e
+  "$cb" campaign "$tmp/$name.toml" -o "$tmp/out_$name" --packing-cache "$tmp/packings" \
+    --no-progress --no-plots >"$tmp/$name.out" 2>"$tmp/$name.err"
+  local rc=$?
+  set -e
+  [ "$rc" -eq 2 ] || fail "$name: exit code $rc, expected 2 ($(cat "$tmp/$name.err"))"
+  local last
+  last=$(tail -n 1 "$tmp/$name.err")
+  grep -q "error: .*$name.toml: key '$key' = ($seen" <<<"$last" || fail "$name: unclear message: $last"
+  grep -q "expected energies spanning the breakage transition" <<<"$last" || fail "$name: $last"
+}
+expect_fit_refused none_broke_range campaign.energy_range_J_per_kg \
+  "none of 8 impacts broke at 1-2 J/kg, sizes 0.8-1.2 mm)" \
+  "$(sed 's/^energies_J_per_kg = .*/energy_range_J_per_kg = [1, 2]\nenergies_per_size = 2/' "$tiny")"
+# 80 m/s against the plane: W = v^2/2 = 3200 J/kg.
+expect_fit_refused all_broke_speeds campaign.speeds_m_s \
+  "all 4 impacts broke at 3200 J/kg (80 m/s), sizes 0.8-1.2 mm)" \
+  "$(sed 's/^energies_J_per_kg = .*/speeds_m_s = [80]/' "$tiny")"
 # The chain end to end: a tiny campaign that resolves t10 (ci_chain.toml, same material, seed and
 # spheres as ci_tiny, so the cached source packing above is reused) -> kernels.h5 -> mill_pbm
 # --kernels on the vertical spindle mill. Checked against physical invariants, not stored numbers:

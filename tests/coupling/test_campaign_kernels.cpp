@@ -163,3 +163,63 @@ TEST_CASE("campaign kernels: outcomes that cannot identify the fits are a clear 
       opt);
   CHECK_THROWS_WITH(extract_campaign_kernels(cfg, none, kopt), Catch::Contains("none of"));
 }
+
+TEST_CASE("campaign kernels: energies that miss the breakage transition name the config's key") {
+  CampaignKernelsOptions kopt;
+  kopt.plots = false;
+  CampaignRunOptions opt;
+  opt.progress = false;
+  // Every impact broken (or none) whatever its size and energy: the likelihood has no optimum.
+  auto runner_all = [](bool broken) -> CaseRunner {
+    return [broken](const CampaignCase& c) {
+      ImpactOutcome o = fake_outcome(c);
+      o.broken = broken;
+      return o;
+    };
+  };
+  // The message as the command prints it, with the key of the InputError in front.
+  auto error_of = [&](const std::string& energy_lines, bool broken, const std::string& name) {
+    std::string text = kConfig;
+    const std::string from = "energies_J_per_kg = [50, 200]";
+    text.replace(text.find(from), from.size(), energy_lines);
+    const CampaignConfig cfg = read_campaign_config(pulvis::parse_toml(text, name + ".toml"));
+    const fs::path dir = fresh_dir(name);
+    run_campaign_cases(cfg.grid, dir, runner_all(broken), opt);
+    try {
+      extract_campaign_kernels(cfg, dir, kopt);
+    } catch (const pulvis::InputError& e) {
+      return e.key() + " | " + e.what();
+    }
+    return std::string("(fitted)");
+  };
+  // 3 sizes x 2 energies x 6 repeats = 36 impacts. The range [3, 10] with 2 energies per size
+  // gives 3 and 10 J/kg; the speeds 10 and 20 m/s against a plane give W = v^2/2 = 50, 200 J/kg.
+  struct Case {
+    const char* energy_lines;
+    bool broken;
+    const char* name;
+    const char* message_start;  // key | message up to what was seen
+    const char* advice;
+  };
+  const Case cases[] = {
+      {"energy_range_J_per_kg = [3, 10]\nenergies_per_size = 2", true, "all_broke_range",
+       "campaign.energy_range_J_per_kg | all_broke_range.toml: key "
+       "'campaign.energy_range_J_per_kg' = (all 36 impacts broke at 3-10 J/kg, sizes 0.6-2 mm): "
+       "expected energies spanning the breakage transition",
+       "add lower energies"},
+      {"speeds_m_s = [10, 20]", false, "none_broke_speeds",
+       "campaign.speeds_m_s | none_broke_speeds.toml: key 'campaign.speeds_m_s' = (none of 36 "
+       "impacts broke at 50-200 J/kg (10-20 m/s), sizes 0.6-2 mm): expected energies spanning",
+       "add higher energies"},
+      {"energies_J_per_kg = [50, 200]", true, "all_broke_list",
+       "campaign.energies_J_per_kg | all_broke_list.toml: key 'campaign.energies_J_per_kg' = "
+       "(all 36 impacts broke at 50-200 J/kg, sizes 0.6-2 mm): expected energies spanning",
+       "add lower energies"},
+  };
+  for (const Case& k : cases) {
+    const std::string m = error_of(k.energy_lines, k.broken, k.name);
+    INFO(m);
+    CHECK(m.rfind(k.message_start, 0) == 0);
+    CHECK(m.find(k.advice) != std::string::npos);
+  }
+}
