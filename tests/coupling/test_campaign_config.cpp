@@ -129,3 +129,35 @@ TEST_CASE("campaign hash: follows result-relevant values, not comments or thread
   const CampaignConfig d = read(config(kGood, "[run]\nend_time_s = 3e-4\n"));
   CHECK(campaign_record(d).hash != campaign_record(a).hash);
 }
+
+TEST_CASE("campaign config: the sphere size keys") {
+  // kGood with LINES in place of its sphere_radius_um = 100.
+  auto radius = [](const std::string& lines) {
+    std::string s = kGood;
+    s.replace(s.find("sphere_radius_um = 100"), 22, lines);
+    return config(s);
+  };
+  auto error_of = [](const std::string& text) -> std::string {
+    try {
+      read(text);
+    } catch (const pulvis::InputError& e) {
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  // Neither key, no preset: the documented default R = 100 um.
+  CHECK(read(radius("")).impact.agglomerate.sphere_radius_m == Approx(100e-6).epsilon(1e-15));
+  // spheres_across counts across the smallest size: R = 1 mm / (2 x 4) = 125 um.
+  CHECK(read(radius("spheres_across = 4")).impact.agglomerate.sphere_radius_m ==
+        Approx(125e-6).epsilon(1e-15));
+  CHECK(error_of(radius("spheres_across = 4\nsphere_radius_um = 50")) ==
+        "campaign_test.toml: key 'campaign.spheres_across' = 4: expected either sphere_radius_um "
+        "or spheres_across, not both");
+  CHECK(input_error_key(radius("spheres_across = 0")) == "campaign.spheres_across");
+  CHECK(input_error_key(radius("sphere_radius_um = -3")) == "campaign.sphere_radius_um");
+  // Out of [1 um, 10 cm]: named sphere_radius_um also when spheres_across set it
+  // (R = 1 mm / 2e6 = 5e-4 um).
+  CHECK(error_of(radius("spheres_across = 1e6")) ==
+        "campaign_test.toml: key 'campaign.sphere_radius_um' = 0.0005: expected in [1, 1e5] um");
+  CHECK(input_error_key(radius("sphere_radius_um = 0.5")) == "campaign.sphere_radius_um");
+}

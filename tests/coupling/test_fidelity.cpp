@@ -104,6 +104,30 @@ spheres_across = 6
   CHECK(read("fidelity = \"balanced\"", "fast").grid.repeats == preset("fast").repeats);
 }
 
+TEST_CASE("fidelity: the provenance note names where the sphere size came from", "[fidelity]") {
+  // The preset's spheres_across n across the smallest size 1.2 mm: R = 1.2 mm / (2 n)
+  // (fast: 12, R = 50 um).
+  const CampaignFidelity& p = preset("fast");
+  const CampaignConfig c = read("", "fast");
+  const std::string want =
+      "from the preset: energies_per_size = " + std::to_string(p.energies_per_size) +
+      ", repeats = " + std::to_string(p.repeats) +
+      ", spheres_across = " + format_number(p.spheres_across) +
+      " (sphere_radius_um = " + format_number(1.2e3 / (2 * p.spheres_across)) +
+      "), run.dt_safety = " + format_number(p.dt_safety) + ";";
+  CHECK(c.fidelity_note.find(want) != std::string::npos);
+  // The config's spheres_across = 6 (R = 1.2 mm / 12 = 100 um) or sphere_radius_um wins.
+  const CampaignConfig a = read("spheres_across = 6", "fast");
+  CHECK(a.fidelity_note.find("from the config (wins over the preset): spheres_across = 6 "
+                             "(sphere_radius_um = 100)") != std::string::npos);
+  const CampaignConfig r = read("sphere_radius_um = 30", "fast");
+  CHECK(r.fidelity_note.find("from the config (wins over the preset): sphere_radius_um") !=
+        std::string::npos);
+  CHECK(r.fidelity_note.find("spheres_across") == std::string::npos);
+  // No preset, no note.
+  CHECK(read("repeats = 1\nenergies_per_size = 2\nspheres_across = 6").fidelity_note.empty());
+}
+
 TEST_CASE("fidelity: extra_energies_J_per_kg adds fixed energies to the range's", "[fidelity]") {
   // Range [4, 400] in 3 geometric steps is 4, 40, 400 (ratio 10); 20 and 1000 added, sorted.
   const CampaignConfig c =

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "common/error.hpp"
@@ -373,4 +374,100 @@ end_strain = 0.1
       CHECK(e.key() == "bed.solid_fraction");
     }
   }
+}
+
+namespace {
+// A bed config with feed sizes 0.8 and 0.6 mm (FEED replaces the [feed] sizes) and the
+// [agglomerates] lines AGG ("" = no such table).
+TomlDoc bed_doc(const std::string& agg, const std::string& feed = "[0.8, 0.6]") {
+  return parse_toml(R"(
+[material]
+young_Pa = 1e8
+stiffness_ratio = 0.46
+density_kg_m3 = 1350
+friction_deg = 30
+normal_cohesion_Pa = 1e6
+shear_cohesion_Pa = 5e5
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+)" + (agg.empty() ? std::string() : "[agglomerates]\n" + agg + "\n") +
+                        "[feed]\nsizes_mm = " + feed + R"(
+[loading]
+mode = "compression"
+strain_rate_1_s = 100
+end_strain = 0.5
+)",
+                    "bed.toml");
+}
+InputError bed_error(const TomlDoc& doc, const FidelityDefaults* preset = nullptr) {
+  try {
+    read_bed_config(doc, preset);
+  } catch (const InputError& e) {
+    return e;
+  }
+  return InputError("", "", "", "(accepted)");
+}
+}  // namespace
+
+TEST_CASE("bed config: sphere_radius_um or spheres_across of the smallest feed size",
+          "[bed][scene_config][fidelity]") {
+  using V = std::vector<std::string>;
+  // R = min(feed) / (2 n) = 0.6 mm / 12 = 50 um; one rounding of the division (1e-15).
+  CHECK(read_bed_config(bed_doc("spheres_across = 6")).sphere_radius_m ==
+        Approx(50e-6).epsilon(1e-15));
+  CHECK(read_bed_config(bed_doc("sphere_radius_um = 40")).sphere_radius_m ==
+        Approx(40e-6).epsilon(1e-15));
+  // No [agglomerates] table, no preset: the documented default 100 um (feed >= 6 R = 0.6 mm).
+  CHECK(read_bed_config(bed_doc("", "[0.8, 0.7]")).sphere_radius_m ==
+        Approx(100e-6).epsilon(1e-15));
+  FidelityDefaults p;
+  p.name = "p";
+  p.spheres_across = 5;
+  FidelityRecord rec;
+  CHECK(read_bed_config(bed_doc(""), &p, &rec).sphere_radius_m == Approx(60e-6).epsilon(1e-15));
+  CHECK(rec.from_preset == V{"agglomerates.spheres_across"});
+  rec = {};
+  CHECK(read_bed_config(bed_doc("spheres_across = 4"), &p, &rec).sphere_radius_m ==
+        Approx(75e-6).epsilon(1e-15));
+  CHECK(rec.from_config == V{"agglomerates.spheres_across"});
+  CHECK(rec.from_preset.empty());
+  rec = {};
+  CHECK(read_bed_config(bed_doc("sphere_radius_um = 40"), &p, &rec).sphere_radius_m ==
+        Approx(40e-6).epsilon(1e-15));
+  CHECK(rec.from_config == V{"agglomerates.sphere_radius_um"});
+  // A packing file: spheres_across not applied; sphere_radius_um is still read.
+  rec = {};
+  CHECK(read_bed_config(bed_doc("packing_file = \"p.csv\"\nsphere_radius_um = 40"), &p, &rec)
+            .sphere_radius_m == Approx(40e-6).epsilon(1e-15));
+  CHECK(rec.not_applied == V{"agglomerates.spheres_across"});
+  CHECK(rec.from_preset.empty());
+  CHECK(rec.from_config.empty());
+}
+
+TEST_CASE("bed config: the sphere size keys' errors", "[bed][scene_config]") {
+  const InputError both = bed_error(bed_doc("spheres_across = 6\nsphere_radius_um = 50"));
+  CHECK(std::string(both.what()) ==
+        "bed.toml: key 'agglomerates.spheres_across' = 6: expected either sphere_radius_um or "
+        "spheres_across, not both");
+  // [agglomerates] is checked before [feed] is read.
+  CHECK(bed_error(bed_doc("spheres_across = 6\nsphere_radius_um = 50", "[]")).key() ==
+        "agglomerates.spheres_across");
+  CHECK(bed_error(bed_doc("sphere_radius_um = -1", "[]")).key() == "agglomerates.sphere_radius_um");
+  // ... but spheres_across only after it (it counts across the smallest feed size).
+  CHECK(bed_error(bed_doc("spheres_across = 0", "[]")).key() == "feed.sizes_mm");
+  CHECK(bed_error(bed_doc("spheres_across = 0")).key() == "agglomerates.spheres_across");
+  CHECK_THAT(bed_error(bed_doc("spheres_across = 6\npacking_file = \"p.csv\"")).what(),
+             Catch::Matchers::Contains("agglomerates.spheres_across' = 6: expected no "
+                                       "spheres_across with a packing_file"));
+  // Out of [1 um, 10 cm]: named after the key given (R = 0.6 mm / 2e6 = 3e-4 um), with its unit;
+  // sphere_radius_um when the preset's spheres_across set it.
+  CHECK(std::string(bed_error(bed_doc("spheres_across = 1e6")).what()) ==
+        "bed.toml: key 'agglomerates.spheres_across' = 0.0003 um: expected a sphere radius in "
+        "[1, 1e5] µm");
+  FidelityDefaults p;
+  p.name = "p";
+  p.spheres_across = 1e6;
+  CHECK(bed_error(bed_doc(""), &p).key() == "agglomerates.sphere_radius_um");
+  CHECK(bed_error(bed_doc("sphere_radius_um = 0.5")).key() == "agglomerates.sphere_radius_um");
 }

@@ -2,6 +2,7 @@
 // is an InputError naming the key, and a written material file reads back to the same values.
 #include <catch2/catch.hpp>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
@@ -184,4 +185,98 @@ TEST_CASE("splitting tensile strength: sigma_t = 2F/(pi D t) on a hand case", "[
   // (computed by hand: π·0.054·0.027 = 4.58044e-3 m²).
   CHECK(splitting_tensile_strength_Pa(1e4, 0.054, 0.027) == Approx(4.36639e6).epsilon(1e-5));
   CHECK_THROWS_AS(splitting_tensile_strength_Pa(1, 0, 1), std::invalid_argument);
+}
+
+namespace {
+// [agglomerate] of diameter 1.2 mm with the lines LINES, read with PRESET (may be null).
+ImpactSpec read_agglomerate(const std::string& lines, const FidelityDefaults* preset = nullptr,
+                            FidelityRecord* rec = nullptr) {
+  return read_impact_scene(parse_toml(kMaterial + "[agglomerate]\ndiameter_mm = 1.2\n" + lines +
+                                          "\n[impact]\ntarget = \"plane\"\nspeed_m_s = 10\n",
+                                      "scene.toml"),
+                           preset, rec);
+}
+InputError agglomerate_error(const std::string& lines, const FidelityDefaults* preset = nullptr) {
+  try {
+    read_agglomerate(lines, preset);
+  } catch (const InputError& e) {
+    return e;
+  }
+  return InputError("", "", "", "(accepted)");
+}
+}  // namespace
+
+TEST_CASE("impact scene: sphere_radius_um or spheres_across, else the preset's spheres_across",
+          "[scene_config][fidelity]") {
+  using V = std::vector<std::string>;
+  // Neither key, no preset: the documented default R = 100 um.
+  CHECK(read_agglomerate("").agglomerate.sphere_radius_m == Approx(100e-6).epsilon(1e-15));
+  // R = D / (2 n), exact up to one rounding of the division (hence 1e-15).
+  FidelityDefaults p;
+  p.name = "p";
+  p.spheres_across = 8;
+  FidelityRecord rec;
+  CHECK(read_agglomerate("", &p, &rec).agglomerate.sphere_radius_m ==
+        Approx(1.2e-3 / 16).epsilon(1e-15));
+  CHECK(rec.from_preset == V{"agglomerate.spheres_across"});
+  CHECK(rec.from_config.empty());
+  // The config's key wins and is recorded as the config's.
+  rec = {};
+  CHECK(read_agglomerate("spheres_across = 10", &p, &rec).agglomerate.sphere_radius_m ==
+        Approx(60e-6).epsilon(1e-15));
+  CHECK(rec.from_config == V{"agglomerate.spheres_across"});
+  CHECK(rec.from_preset.empty());
+  rec = {};
+  CHECK(read_agglomerate("sphere_radius_um = 80", &p, &rec).agglomerate.sphere_radius_m ==
+        Approx(80e-6).epsilon(1e-15));
+  CHECK(rec.from_config == V{"agglomerate.sphere_radius_um"});
+  // A preset without spheres_across (0) sets nothing here and records nothing of it.
+  FidelityDefaults dt_only;
+  dt_only.name = "q";
+  dt_only.dt_safety = 0.3;
+  rec = {};
+  CHECK(read_agglomerate("", &dt_only, &rec).agglomerate.sphere_radius_m ==
+        Approx(100e-6).epsilon(1e-15));
+  CHECK(rec.from_preset == V{"run.dt_safety"});
+  CHECK(rec.from_config.empty());
+  // A packing file is used as it is: the preset's spheres_across is not applied.
+  rec = {};
+  read_impact_scene(parse_toml(kMaterial + "[agglomerate]\npacking = \"a.csv\"\n[impact]\n"
+                                           "target = \"plane\"\nspeed_m_s = 10\n",
+                               "scene.toml"),
+                    &p, &rec);
+  CHECK(rec.not_applied == V{"agglomerate.spheres_across"});
+  CHECK(rec.from_preset.empty());
+  CHECK(rec.from_config.empty());
+}
+
+TEST_CASE("impact scene: the sphere size keys' errors", "[scene_config]") {
+  const InputError both = agglomerate_error("spheres_across = 10\nsphere_radius_um = 50");
+  CHECK(both.file() == "scene.toml");
+  CHECK(std::string(both.what()) ==
+        "scene.toml: key 'agglomerate.spheres_across' = 10: expected either sphere_radius_um or "
+        "spheres_across, not both");
+  CHECK(agglomerate_error("spheres_across = 0").key() == "agglomerate.spheres_across");
+  CHECK(agglomerate_error("sphere_radius_um = -5").key() == "agglomerate.sphere_radius_um");
+  // Out of [1 um, 10 cm]: named sphere_radius_um also when spheres_across set it (R = 1.2 mm /
+  // 2e6 = 6e-4 um), and when the preset's spheres_across did.
+  const InputError tiny = agglomerate_error("spheres_across = 1e6");
+  CHECK(std::string(tiny.what()) ==
+        "scene.toml: key 'agglomerate.sphere_radius_um' = 0.0006: expected in [1, 1e5] um");
+  FidelityDefaults p;
+  p.name = "p";
+  p.spheres_across = 1e6;
+  CHECK(agglomerate_error("", &p).key() == "agglomerate.sphere_radius_um");
+  CHECK(agglomerate_error("sphere_radius_um = 0.5").key() == "agglomerate.sphere_radius_um");
+  // With a packing file every generator key is refused, the sphere size keys too.
+  try {
+    read_impact_scene(parse_toml(kMaterial + "[agglomerate]\npacking = \"a.csv\"\n"
+                                             "spheres_across = 10\n[impact]\n"
+                                             "target = \"plane\"\nspeed_m_s = 10\n",
+                                 "scene.toml"));
+    FAIL("accepted");
+  } catch (const InputError& e) {
+    CHECK(e.key() == "agglomerate.spheres_across");
+    CHECK_THAT(e.what(), Catch::Matchers::Contains("= (given): expected no generator key"));
+  }
 }
