@@ -16,9 +16,9 @@ namespace {
 
 using Target = dem::ImpactSpec::Target;
 
-// Same bounds as an impact scene (dem/scene_config.cpp), so a campaign accepts what a single
-// impact accepts: spheres of 1 µm to 10 cm, impact speeds up to 1000 m/s.
-constexpr double kMinRadius_m = 1e-6, kMaxRadius_m = 0.1, kMaxSpeed_m_s = 1000;
+// Same bound as an impact scene (dem/scene_config.cpp), so a campaign accepts what a single
+// impact accepts: impact speeds up to 1000 m/s (and spheres of 1 µm to 10 cm, the same check).
+constexpr double kMaxSpeed_m_s = 1000;
 
 std::string fmt(double v) {
   return format_number(v);
@@ -176,26 +176,18 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
       read_int_at_least(cp, "seed", 1, 0, std::numeric_limits<long long>::max()));
   validate(c.grid, c.file);
 
-  if (cp.has("sphere_radius_um") && cp.has("spheres_across"))
-    cp.fail("spheres_across", fmt(cp.get_double("spheres_across")),
-            "either sphere_radius_um or spheres_across, not both");
-  if (cp.has("spheres_across") || (preset && !cp.has("sphere_radius_um"))) {
-    // Spheres across the smallest size: R = min(x) / (2 n).
-    const double n = cp.has("spheres_across")
-                         ? cp.positive("spheres_across", cp.get_double("spheres_across"))
-                         : preset->spheres_across;
-    double x_min = c.grid.sizes_m.front();
-    for (double x : c.grid.sizes_m) x_min = std::min(x_min, x);
-    s.agglomerate.sphere_radius_m = x_min / (2 * n);
-    note(!cp.has("spheres_across"), "spheres_across = " + fmt(n) + " (sphere_radius_um = " +
-                                        fmt(s.agglomerate.sphere_radius_m * 1e6) + ")");
-  } else {
-    s.agglomerate.sphere_radius_m =
-        1e-6 * cp.positive("sphere_radius_um", cp.get_double_or("sphere_radius_um", 100.0));
-    if (preset) note(false, "sphere_radius_um");
-  }
-  if (s.agglomerate.sphere_radius_m < kMinRadius_m || s.agglomerate.sphere_radius_m > kMaxRadius_m)
-    cp.fail("sphere_radius_um", fmt(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
+  // Spheres across the smallest size: R = min(x) / (2 n) (the rule of an impact scene's
+  // [agglomerate]; the note here names values, not only keys).
+  const double x_min = *std::min_element(c.grid.sizes_m.begin(), c.grid.sizes_m.end());
+  const dem::SphereRadius r =
+      dem::read_sphere_radius(&cp, x_min, preset ? preset->spheres_across : 0);
+  s.agglomerate.sphere_radius_m = r.radius_m;
+  if (r.spheres_across > 0)
+    note(r.by_preset, "spheres_across = " + fmt(r.spheres_across) +
+                          " (sphere_radius_um = " + fmt(r.radius_m * 1e6) + ")");
+  else if (preset)
+    note(false, "sphere_radius_um");
+  dem::check_sphere_radius_bounds(cp, r.radius_m);
   s.agglomerate.r_rel_fuzz = cp.get_double_or("r_rel_fuzz", 0.0);
   if (!(s.agglomerate.r_rel_fuzz >= 0 && s.agglomerate.r_rel_fuzz < 0.5))
     cp.fail("r_rel_fuzz", fmt(s.agglomerate.r_rel_fuzz), "a number in [0, 0.5)");

@@ -44,14 +44,11 @@ BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
   if (const auto& a = agg) {
     a->check_keys({"sphere_radius_um", "spheres_across", "r_rel_fuzz", "packing_seed",
                    "packing_file", "packing_cache_dir"});
-    if (a->has("sphere_radius_um") && a->has("spheres_across"))
-      a->fail("spheres_across", format_number(a->get_double("spheres_across")),
-              "either sphere_radius_um or spheres_across, not both");
+    // Before [feed]; the radius itself after it (spheres_across counts across the smallest size).
+    check_sphere_radius_keys(*a);
     if (a->has("spheres_across") && a->has("packing_file"))
       a->fail("spheres_across", format_number(a->get_double("spheres_across")),
               "no spheres_across with a packing_file (its spheres are used as they are)");
-    s.sphere_radius_m =
-        a->positive("sphere_radius_um", a->get_double_or("sphere_radius_um", 100)) * 1e-6;
     s.r_rel_fuzz = a->in_range("r_rel_fuzz", a->get_double_or("r_rel_fuzz", 0), 0, 0.999);
     s.packing_seed = read_seed(*a, "packing_seed", 1);
     if (auto f = a->optional_string("packing_file")) s.packing_file = a->resolve_path(*f);
@@ -74,23 +71,19 @@ BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
     }
   }
   {
-    // Sphere radius from spheres across the smallest feed size (the key, else the preset).
+    // Sphere radius from spheres across the smallest feed size (the key, else the preset; a
+    // packing file's spheres are used as they are).
     const bool has_file = agg && agg->has("packing_file");
     const bool across_key = agg && agg->has("spheres_across");
-    const bool radius_key = agg && agg->has("sphere_radius_um");
-    const bool preset_across = preset && preset->spheres_across > 0;
-    if (preset_across && has_file) rec.not_applied.push_back("agglomerates.spheres_across");
-    if (across_key || (preset_across && !has_file && !radius_key)) {
-      double x_min = s.feed.front().diameter_m;
-      for (const auto& c : s.feed) x_min = std::min(x_min, c.diameter_m);
-      const double n = across_key
-                           ? agg->positive("spheres_across", agg->get_double("spheres_across"))
-                           : preset->spheres_across;
-      s.sphere_radius_m = x_min / (2 * n);
-    }
-    if (preset_across && !has_file)
-      rec.note(!across_key && !radius_key,
-               radius_key ? "agglomerates.sphere_radius_um" : "agglomerates.spheres_across");
+    const double preset_across = preset ? preset->spheres_across : 0;
+    if (has_file) rec.skip(preset_across, "agglomerates.spheres_across");
+    double x_min = s.feed.front().diameter_m;
+    for (const auto& c : s.feed) x_min = std::min(x_min, c.diameter_m);
+    const SphereRadius r =
+        read_sphere_radius(agg ? &*agg : nullptr, x_min, has_file ? 0 : preset_across);
+    r.record(rec, "agglomerates");
+    s.sphere_radius_m = r.radius_m;
+    // Not check_sphere_radius_bounds: the bed names the key given, and R with its unit.
     if (!(s.sphere_radius_m >= 1e-6 && s.sphere_radius_m <= 0.1))
       throw InputError(
           doc.file, across_key ? "agglomerates.spheres_across" : "agglomerates.sphere_radius_um",

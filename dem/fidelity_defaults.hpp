@@ -47,6 +47,11 @@ struct FidelityRecord {
     if (!given) value = preset_value;
     note(!given, key);
   }
+  /// The preset's knob KEY (PRESET_VALUE; <= 0: the preset has no such knob) does not apply
+  /// (spheres_across to a packing file): listed in not_applied if the preset has it.
+  void skip(double preset_value, const std::string& key) {
+    if (preset_value > 0) not_applied.push_back(key);
+  }
 };
 
 /// The record as summary.json members, each line `  "key": value,` (a trailing comma after

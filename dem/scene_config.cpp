@@ -40,6 +40,42 @@ void read_brazilian_run(const TomlTable& root, BrazilianSpec& s) {
 
 }  // namespace
 
+void SphereRadius::record(FidelityRecord& rec, const std::string& table) const {
+  if (preset_has_across)
+    rec.note(by_preset, table + (spheres_across > 0 ? ".spheres_across" : ".sphere_radius_um"));
+}
+
+void check_sphere_radius_keys(const TomlTable& t) {
+  if (t.has("sphere_radius_um") && t.has("spheres_across"))
+    t.fail("spheres_across", format_number(t.get_double("spheres_across")),
+           "either sphere_radius_um or spheres_across, not both");
+  if (t.has("sphere_radius_um")) t.positive("sphere_radius_um", t.get_double("sphere_radius_um"));
+}
+
+SphereRadius read_sphere_radius(const TomlTable* t, double size_m, double preset_across) {
+  SphereRadius r;
+  r.preset_has_across = preset_across > 0;
+  if (t) check_sphere_radius_keys(*t);
+  const bool across_key = t && t->has("spheres_across");
+  if (across_key || (r.preset_has_across && !(t && t->has("sphere_radius_um")))) {
+    // R = x / (2 n): n spheres across the agglomerate of size x.
+    r.by_preset = !across_key;
+    r.spheres_across =
+        across_key ? t->positive("spheres_across", t->get_double("spheres_across")) : preset_across;
+    r.radius_m = size_m / (2 * r.spheres_across);
+  } else {
+    // Both 100 um, but not the same double (1e-6 * 100 is one ulp below 100e-6): each as the
+    // readers had it, since the bed's canonical text (its hash) prints 17 digits.
+    r.radius_m = t ? 1e-6 * t->get_double_or("sphere_radius_um", 100.0) : 100e-6;
+  }
+  return r;
+}
+
+void check_sphere_radius_bounds(const TomlTable& t, double radius_m) {
+  if (radius_m < kMinRadius_m || radius_m > kMaxRadius_m)
+    t.fail("sphere_radius_um", format_number(radius_m * 1e6), "in [1, 1e5] um");
+}
+
 Material read_material(const TomlTable& t) {
   t.check_keys({"young_Pa", "stiffness_ratio", "density_kg_m3", "friction_deg",
                 "normal_cohesion_Pa", "shear_cohesion_Pa", "alpha_r", "alpha_tw",
@@ -121,7 +157,7 @@ ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
   const TomlTable ag = root.table("agglomerate");
   ag.check_keys({"packing", "diameter_mm", "sphere_radius_um", "spheres_across", "r_rel_fuzz",
                  "seed", "packing_cache_dir"});
-  const bool preset_across = preset && preset->spheres_across > 0;
+  const double preset_across = preset ? preset->spheres_across : 0;
   if (ag.has("packing")) {
     for (const char* k :
          {"diameter_mm", "sphere_radius_um", "spheres_across", "r_rel_fuzz", "seed"})
@@ -129,27 +165,13 @@ ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
         ag.fail(k, "(given)",
                 "no generator key when packing = \"...\" is given (the file is used as it is)");
     s.agglomerate.packing_file = ag.resolve_path(ag.get_string("packing"));
-    if (preset_across) rec.not_applied.push_back("agglomerate.spheres_across");
+    rec.skip(preset_across, "agglomerate.spheres_across");
   } else {
     s.agglomerate.diameter_m = 1e-3 * ag.positive("diameter_mm", ag.get_double("diameter_mm"));
-    if (ag.has("sphere_radius_um") && ag.has("spheres_across"))
-      ag.fail("spheres_across", format_number(ag.get_double("spheres_across")),
-              "either sphere_radius_um or spheres_across, not both");
-    if (ag.has("spheres_across") || (preset_across && !ag.has("sphere_radius_um"))) {
-      // R = D / (2 n): n spheres across the agglomerate.
-      const double n = ag.has("spheres_across")
-                           ? ag.positive("spheres_across", ag.get_double("spheres_across"))
-                           : preset->spheres_across;
-      s.agglomerate.sphere_radius_m = s.agglomerate.diameter_m / (2 * n);
-      if (preset_across) rec.note(!ag.has("spheres_across"), "agglomerate.spheres_across");
-    } else {
-      s.agglomerate.sphere_radius_m =
-          1e-6 * ag.positive("sphere_radius_um", ag.get_double_or("sphere_radius_um", 100.0));
-      if (preset_across) rec.note(false, "agglomerate.sphere_radius_um");
-    }
-    if (s.agglomerate.sphere_radius_m < kMinRadius_m ||
-        s.agglomerate.sphere_radius_m > kMaxRadius_m)
-      ag.fail("sphere_radius_um", format_number(s.agglomerate.sphere_radius_m * 1e6), "in [1, 1e5] um");
+    const SphereRadius r = read_sphere_radius(&ag, s.agglomerate.diameter_m, preset_across);
+    r.record(rec, "agglomerate");
+    s.agglomerate.sphere_radius_m = r.radius_m;
+    check_sphere_radius_bounds(ag, r.radius_m);
     s.agglomerate.r_rel_fuzz = ag.get_double_or("r_rel_fuzz", 0.0);
     if (!(s.agglomerate.r_rel_fuzz >= 0 && s.agglomerate.r_rel_fuzz < 0.5))
       ag.fail("r_rel_fuzz", format_number(s.agglomerate.r_rel_fuzz), "a number in [0, 0.5)");
@@ -263,8 +285,7 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
   s.sphere_radius_m =
       1e-6 *
       b.positive("sphere_radius_um", b.get_double_or("sphere_radius_um", s.sphere_radius_m * 1e6));
-  if (s.sphere_radius_m < kMinRadius_m || s.sphere_radius_m > kMaxRadius_m)
-    b.fail("sphere_radius_um", format_number(s.sphere_radius_m * 1e6), "in [1, 1e5] um");
+  check_sphere_radius_bounds(b, s.sphere_radius_m);
   const double two_r = 2 * s.sphere_radius_m;
   if (b.has("diameter_mm") && b.has("spheres_across"))
     b.fail("spheres_across", "(given)", "either diameter_mm or spheres_across, not both");

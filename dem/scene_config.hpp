@@ -28,6 +28,31 @@ struct MaterialAndBond {
 };
 MaterialAndBond read_scene_material(const pulvis::TomlDoc& doc);
 
+/// The sphere size of generated agglomerates, one rule for the impact scene ([agglomerate]),
+/// the bed ([agglomerates], dem/bed_config.hpp) and the campaign ([campaign],
+/// coupling/campaign_config.hpp): the table's key sphere_radius_um (default 100 um) or its key
+/// spheres_across n, R = SIZE / (2 n) (SIZE: the agglomerate diameter, or the smallest feed or
+/// campaign size), not both; where the table has neither, the fidelity preset's spheres_across.
+struct SphereRadius {
+  double radius_m = 0;
+  double spheres_across = 0;       ///< n of R = SIZE / (2 n); 0: R is sphere_radius_um's
+  bool by_preset = false;          ///< n is the preset's spheres_across
+  bool preset_has_across = false;  ///< the preset offered spheres_across (> 0)
+  /// Notes R's knob in REC as TABLE.spheres_across or TABLE.sphere_radius_um, from the preset
+  /// or from the config, when the preset has spheres_across; nothing otherwise.
+  void record(FidelityRecord& rec, const std::string& table) const;
+};
+/// T's keys before SIZE is known: "either sphere_radius_um or spheres_across, not both" (an
+/// InputError on spheres_across) and sphere_radius_um > 0. read_sphere_radius checks them too.
+void check_sphere_radius_keys(const pulvis::TomlTable& t);
+/// R of T (null: a scene without the table, R = 100 um or the preset's) for agglomerates of
+/// SIZE_M; PRESET_ACROSS the preset's spheres_across (<= 0: none, or not applied). Bad keys are
+/// InputErrors naming T's keys; the bounds of R are check_sphere_radius_bounds (the bed has its
+/// own message).
+SphereRadius read_sphere_radius(const pulvis::TomlTable* t, double size_m, double preset_across);
+/// R in [1 um, 10 cm], else an InputError on T's sphere_radius_um (whichever key set R).
+void check_sphere_radius_bounds(const pulvis::TomlTable& t, double radius_m);
+
 /// Tables [material] | material_file, [bond], [agglomerate], [impact], [run]; see
 /// data/scenes/impact_plane.toml for every key. The top-level `fidelity` (a preset name) is
 /// allowed and left to the caller, who turns it into PRESET (apps/calibrate_breakage,

@@ -23,6 +23,20 @@ namespace {
 
 constexpr double kR = 100e-6;
 
+// The [material] of the config tests (soft_coal(1e6) as TOML).
+const std::string kBedMaterial = R"(
+[material]
+young_Pa = 1e8
+stiffness_ratio = 0.46
+density_kg_m3 = 1350
+friction_deg = 30
+normal_cohesion_Pa = 1e6
+shear_cohesion_Pa = 5e5
+alpha_r = 2
+alpha_tw = 2
+interaction_ratio = 1.05
+)";
+
 const Packing& source() {
   // One small dense packing shared by all tests (random insertion + frictionless compression).
   static const Packing p = quick_dense_packing(1500, kR, 11);
@@ -345,17 +359,7 @@ TEST_CASE("bed: bad input gives a clear InputError", "[bed]") {
     }
   }
   SECTION("config: solid fraction above random close packing") {
-    const TomlDoc doc = parse_toml(R"(
-[material]
-young_Pa = 1e8
-stiffness_ratio = 0.46
-density_kg_m3 = 1350
-friction_deg = 30
-normal_cohesion_Pa = 1e6
-shear_cohesion_Pa = 5e5
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
+    const TomlDoc doc = parse_toml(kBedMaterial + R"(
 [feed]
 sizes_mm = [0.8]
 [bed]
@@ -380,18 +384,7 @@ namespace {
 // A bed config with feed sizes 0.8 and 0.6 mm (FEED replaces the [feed] sizes) and the
 // [agglomerates] lines AGG ("" = no such table).
 TomlDoc bed_doc(const std::string& agg, const std::string& feed = "[0.8, 0.6]") {
-  return parse_toml(R"(
-[material]
-young_Pa = 1e8
-stiffness_ratio = 0.46
-density_kg_m3 = 1350
-friction_deg = 30
-normal_cohesion_Pa = 1e6
-shear_cohesion_Pa = 5e5
-alpha_r = 2
-alpha_tw = 2
-interaction_ratio = 1.05
-)" + (agg.empty() ? std::string() : "[agglomerates]\n" + agg + "\n") +
+  return parse_toml(kBedMaterial + (agg.empty() ? std::string() : "[agglomerates]\n" + agg + "\n") +
                         "[feed]\nsizes_mm = " + feed + R"(
 [loading]
 mode = "compression"
