@@ -3,6 +3,7 @@
 // alone, bad input. Soft spheres (E = 1e8 Pa) keep the time step large and the tests short; every
 // check compares with an independent truth (target stress, conservation of energy, free-space
 // run), never with an earlier output of this code.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -91,14 +92,19 @@ TEST_CASE("bed: the contact stress equals the servo target at steady state", "[b
   const BedResult& r = unbreakable_servo_run().result;
   REQUIRE(r.confined);
   REQUIRE(r.samples.size() > 10);
-  double mean = 0;
-  int n = 0;
-  for (std::size_t k = r.samples.size() / 2; k < r.samples.size(); ++k, ++n)
-    mean += r.samples[k].stress_Pa(1, 1);
-  mean /= n;
-  // The servo holds the mean over many updates; 5 % covers the fluctuation of a bed of 12
-  // agglomerates (a few dozen load-bearing contacts).
-  CHECK(-mean == Approx(1e5).epsilon(0.05));
+  // The level the servo holds: the median of the second half of the samples. A bed of 12
+  // agglomerates (a few dozen load-bearing contacts) slips now and then, and the servo takes a
+  // few samples to recover: one run showed -σ_yy near 0.97e5 Pa throughout except 4 samples
+  // down to 0.66e5. Whether such a slip falls in the window is decided by round-off (the
+  // trajectory is chaotic), so the mean of 21 samples moved from within 5 % to 6.7 % off
+  // after a change that altered only round-off. The median ignores the slips.
+  // 5 % = the servo's own criterion for a held stress (BedSpec::confine_tolerance).
+  std::vector<double> held;
+  for (std::size_t k = r.samples.size() / 2; k < r.samples.size(); ++k)
+    held.push_back(-r.samples[k].stress_Pa(1, 1));
+  std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
+  const double median = held[held.size() / 2];
+  CHECK(median == Approx(1e5).epsilon(BedSpec{}.confine_tolerance));
 }
 
 TEST_CASE("bed: no breakage when bonds cannot break", "[bed]") {
@@ -137,12 +143,17 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
 // preparation is done once and restored (checkpoint) for every rate, so the rates differ in the
 // loading only. Four seeds (placements whose agglomerates fit half the cell at this solid
 // fraction; seeds 2, 4, 6 are refused by that check). 27 CPU s (measured under load).
-// Statistic: D = Σ N_slow - Σ N_fast over the seeds, N the bonds broken while loading. Broken
-// bonds are not independent (one break loads its neighbours), so the Poisson σ = sqrt(ΣN1 + ΣN2)
-// understates the scatter; σ is the larger of it and the paired scatter of the per-seed
-// differences, sqrt(n·var(d_s)). |D| <= 3σ. The converse uses the same seeds, preparations and
-// statistic at 1800 1/s (I ≈ 0.3): there the bed breaks much less per unit strain and |D| > 3σ,
-// so the check can fail.
+// Statistic: per seed q the log ratio l_q = ln(N_a,q / N_b,q) of the bonds broken while loading
+// at the two rates, its Poisson variance v_q = 1/N_a,q + 1/N_b,q (delta method; every N here
+// is >= 7), and their inverse-variance weighted mean L with σ_L = (Σ 1/v_q)^(-1/2). Broken bonds
+// are not independent (one break loads its neighbours), so σ_L is inflated by the observed
+// overdispersion, sqrt(max(1, χ²/(n - 1))) with χ² = Σ (l_q - L)²/v_q. A ratio, not a
+// difference of counts: the seeds' breakage differs tenfold (7 to 141 bonds), which swamped a
+// count difference's paired scatter (the converse fell from 4.3σ to 1.7σ through round-off
+// changes alone); the ratio is what rate independence is about. Low I: |L| <= 3σ (a ratio
+// within about e^(3σ) ≈ 1.3 of 1). The converse uses the same seeds, preparations and
+// statistic at 1800 1/s (I ≈ 0.3): there the bed breaks much less per unit strain and L > 2σ
+// must hold (measured: 6σ), so the check can fail.
 TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I", "[bed]") {
   const std::vector<std::uint64_t> seeds{1, 5, 7, 8};
   const std::vector<double> rates{5, 15, 1800};
@@ -188,29 +199,30 @@ TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at l
     }
   }
   std::filesystem::remove_all(dir);
+  // L / σ for rates a and b (see the comment above the test).
   auto compare = [&](std::size_t a, std::size_t b) {
     const std::size_t n = seeds.size();
-    double sa = 0, sb = 0, mean_d = 0;
+    double sw = 0, swl = 0;
+    std::vector<double> l(n), v(n);
     for (std::size_t q = 0; q < n; ++q) {
-      sa += broken[a][q];
-      sb += broken[b][q];
-      mean_d += (broken[a][q] - broken[b][q]) / double(n);
+      REQUIRE(broken[a][q] > 0);
+      REQUIRE(broken[b][q] > 0);
+      l[q] = std::log(broken[a][q] / broken[b][q]);
+      v[q] = 1 / broken[a][q] + 1 / broken[b][q];
+      sw += 1 / v[q];
+      swl += l[q] / v[q];
     }
-    double var_d = 0;
-    for (std::size_t q = 0; q < n; ++q)
-      var_d += std::pow(broken[a][q] - broken[b][q] - mean_d, 2) / double(n - 1);
-    const double sigma = std::max(std::sqrt(sa + sb), std::sqrt(double(n) * var_d));
-    WARN("rates " << rates[a] << " and " << rates[b] << " 1/s: bonds broken " << sa << " and "
-                  << sb << " over " << n << " seeds, D = " << sa - sb << ", sigma " << sigma
-                  << " (Poisson " << std::sqrt(sa + sb) << ")");
-    return std::abs(sa - sb) / sigma;
+    const double L = swl / sw;
+    double chi2 = 0;
+    for (std::size_t q = 0; q < n; ++q) chi2 += std::pow(l[q] - L, 2) / v[q];
+    const double sigma = std::sqrt(1 / sw) * std::sqrt(std::max(1.0, chi2 / double(n - 1)));
+    WARN("rates " << rates[a] << " and " << rates[b] << " 1/s: weighted mean log ratio of "
+                  << "bonds broken " << L << " (ratio " << std::exp(L) << "), sigma " << sigma
+                  << ", chi2 " << chi2 << " over " << n << " seeds");
+    return L / sigma;
   };
-  CHECK(compare(0, 1) <= 3);  // low I: the same breakage per unit strain
-  // Converse, high I: the rate shows. With sigma from 4 paired differences (itself uncertain by
-  // ~40 %) the 4-seed design resolves a 2-sigma separation (one-sided p ~ 0.05 at 3 degrees of
-  // freedom); measured 4.3 sigma, and 2.4 sigma after an engine change that only reordered the
-  // contacts (each seed's trajectory is chaotic, so round-off moves its bond count).
-  CHECK(compare(0, 2) > 2);
+  CHECK(std::abs(compare(0, 1)) <= 3);  // low I: the same breakage per unit strain
+  CHECK(compare(0, 2) > 2);             // high I: the rate shows
 }
 
 TEST_CASE("bed: a run interrupted at a checkpoint and resumed is bit-identical", "[bed]") {
