@@ -29,10 +29,21 @@ inline double viscous_coefficient(double beta, double m_eff_kg, double kn) {
 
 /// Rotates a tangential vector (shear force, bending moment) into the plane normal to n,
 /// keeping its magnitude (the spring follows the rigid rotation of the pair).
+/// The usual case, a small tilt (ε = (n·s)²/|s|² <= 1e-5: the normal turns little in one
+/// step), takes the series of the magnitude factor 1/sqrt(1 - ε) = 1 + ε/2 + 3ε²/8 + (5/16)ε³…,
+/// whose first omitted term is below 3.2e-16 relative there (round-off), instead of a square root:
+/// the division and square root chain was 22 % of a bonded agglomerate's step (perf).
 inline void rotate_into_tangent_plane(Vec3& s, const Vec3& n) {
   const double s2 = s.squaredNorm();
   if (s2 == 0.0) return;
-  s -= n.dot(s) * n;
+  const double d = n.dot(s);
+  s -= d * n;
+  const double d2 = d * d;
+  if (d2 <= 1e-5 * s2) {
+    const double e = d2 / s2;  // |s|² after the projection is s2·(1 - ε) for a unit n
+    s *= 1.0 + e * (0.5 + 0.375 * e);
+    return;
+  }
   const double p2 = s.squaredNorm();
   if (p2 > 0.0) s *= std::sqrt(s2 / p2);
 }

@@ -2,7 +2,9 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <numbers>
+#include <random>
 
+#include "dem/contact_law.hpp"
 #include "dem/simulation.hpp"
 
 using namespace pulvis::dem;
@@ -207,4 +209,41 @@ TEST_CASE("head-on collision recovers the restitution coefficient", "[dem][conta
     CHECK(v_after / (2 * v) == Approx(e).epsilon(1e-2));
     CHECK(sim.energy().balance_error() < 1e-2);
   }
+}
+
+// The spring's rotation into the new tangent plane against the exact projection and rescaling
+// in long double, for tilts ε = (n·s)²/|s|² from 1e-14 to 0.5: across the 1e-5 switch between
+// the series and the square root. The result must be tangent, of the old magnitude and equal to
+// the exact one within a few round-offs (1e-15 relative; the series' first omitted term is 3e-16).
+TEST_CASE("rotate_into_tangent_plane keeps the magnitude and matches the exact rotation",
+          "[dem][contact]") {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int checked = 0;
+  for (double eps : {1e-14, 1e-10, 1e-7, 3e-6, 1e-5, 1.1e-5, 1e-3, 0.1, 0.5}) {
+    for (int rep = 0; rep < 50; ++rep) {
+      const Vec3 n = Vec3(g(rng), g(rng), g(rng)).normalized();
+      Vec3 t = Vec3(g(rng), g(rng), g(rng));
+      t -= n.dot(t) * n;
+      t.normalize();
+      // s at tilt ε from the tangent plane, magnitude 1e-3 N
+      const Vec3 s0 = 1e-3 * (std::sqrt(1.0 - eps) * t + std::sqrt(eps) * n);
+      Vec3 s = s0;
+      rotate_into_tangent_plane(s, n);
+      long double d = 0, p2 = 0, s2 = 0;
+      for (int a = 0; a < 3; ++a) d += (long double)n[a] * s0[a];
+      long double p[3];
+      for (int a = 0; a < 3; ++a) {
+        p[a] = s0[a] - d * n[a];
+        p2 += p[a] * p[a];
+        s2 += (long double)s0[a] * s0[a];
+      }
+      const long double f = std::sqrt(s2 / p2);
+      for (int a = 0; a < 3; ++a) CHECK(std::abs(s[a] - double(p[a] * f)) <= 1e-15 * 1e-3);
+      CHECK(std::abs(n.dot(s)) <= 1e-15 * 1e-3);
+      CHECK(std::abs(s.norm() - s0.norm()) <= 1e-15 * 1e-3);
+      ++checked;
+    }
+  }
+  CHECK(checked == 450);
 }
