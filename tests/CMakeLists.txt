@@ -6,7 +6,8 @@ foreach(layer common pbm dem coupling)
     add_executable(test_${layer} ${${layer}_tests})
     target_link_libraries(test_${layer} PRIVATE pulvis::${layer} Catch2::Catch2WithMain)
     target_compile_definitions(test_${layer} PRIVATE
-      PULVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PULVIS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      PULVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PULVIS_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      PULVIS_TEST_TMP_DIR="${PROJECT_BINARY_DIR}/test_tmp")  # scratch root of tests/test_tmp.hpp
     catch_discover_tests(test_${layer} TEST_PREFIX "${layer}: "
                          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()

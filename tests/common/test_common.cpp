@@ -6,6 +6,7 @@
 #include "common/atomic_file.hpp"
 #include "common/h5_file.hpp"
 #include "common/toml_util.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 namespace fs = std::filesystem;
@@ -32,7 +33,7 @@ TEST_CASE("TOML errors name the file, the dotted key, the value and the expectat
 }
 
 TEST_CASE("HDF5 round trip of datasets and attributes; bad files are input errors") {
-  const fs::path p = fs::temp_directory_path() / "pulvis_test_common_roundtrip.h5";
+  const fs::path p = pulvis::test::tmp_path("pulvis_test_common_roundtrip.h5");
   {
     auto f = H5File::create(p.string());
     f.write("grid/upper_um", std::vector<double>{1000, 707.1, 500}, {3});
@@ -51,14 +52,14 @@ TEST_CASE("HDF5 round trip of datasets and attributes; bad files are input error
   CHECK_THROWS_AS(f.read_doubles("nope/nothing"), InputError);
   fs::remove(p);
 
-  const fs::path junk = fs::temp_directory_path() / "pulvis_test_common_junk.h5";
+  const fs::path junk = pulvis::test::tmp_path("pulvis_test_common_junk.h5");
   { std::ofstream(junk) << "not hdf5"; }
   CHECK_THROWS_AS(H5File::open_read(junk.string()), InputError);
   fs::remove(junk);
 }
 
 TEST_CASE("atomic write leaves no file when the writer fails") {
-  const fs::path p = fs::temp_directory_path() / "pulvis_test_common_atomic.csv";
+  const fs::path p = pulvis::test::tmp_path("pulvis_test_common_atomic.csv");
   fs::remove(p);
   CHECK_THROWS(write_file_atomically(p, [](std::ostream& o) {
     o << "half";

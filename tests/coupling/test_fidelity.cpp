@@ -19,6 +19,7 @@
 #include "dem/impact.hpp"
 #include "dem/scene_config.hpp"
 #include "tests/dem/fcc_agglomerate.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::coupling;
@@ -194,7 +195,7 @@ namespace {
 // Simple cubic lattice of touching spheres of radius R within a ball of N sphere diameters,
 // scaled with R (the same lattice in units of R at every R).
 std::string cubic_agglomerate_csv(const std::string& name, int n_across, double radius_m) {
-  const auto path = std::filesystem::temp_directory_path() / ("pulvis_fid_" + name + ".csv");
+  const auto path = pulvis::test::tmp_path("pulvis_fid_" + name + ".csv");
   std::ofstream o(path);
   o.precision(17);
   o << "x_m,y_m,z_m,radius_m\n";

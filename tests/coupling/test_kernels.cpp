@@ -12,6 +12,7 @@
 #include "coupling/kernels_to_pbm.hpp"
 #include "coupling/stressing.hpp"
 #include "pbm/breakage.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis::coupling;
 namespace fs = std::filesystem;
@@ -19,7 +20,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("pulvis_test_coupling_" + name);
+  const fs::path d = pulvis::test::tmp_path("pulvis_test_coupling_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -7,14 +7,15 @@
 #include <string>
 
 #include "dem/impact.hpp"
+#include "tests/test_tmp.hpp"
 
 namespace pulvis::dem::test {
 
 /// FCC spheres of radius R touching their 12 neighbours (lattice constant 2√2·R), centres within
-/// D/2 of the origin, as a packing CSV in the temporary directory; returns its path.
+/// D/2 of the origin, as a packing CSV in the process's scratch directory; returns its path.
 inline std::string fcc_agglomerate_csv(const std::string& name, double diameter_m,
                                        double radius_m) {
-  const auto path = std::filesystem::temp_directory_path() / ("pulvis_" + name + ".csv");
+  const auto path = pulvis::test::tmp_path("pulvis_" + name + ".csv");
   std::ofstream o(path);
   o.precision(17);
   o << "x_m,y_m,z_m,radius_m\n";

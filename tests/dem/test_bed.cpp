@@ -15,6 +15,7 @@
 #include "common/toml_util.hpp"
 #include "dem/bed.hpp"
 #include "dem/bed_config.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -146,7 +147,7 @@ TEST_CASE("bed: the energy input equals stored + dissipated + released", "[bed]"
 TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at low I", "[bed]") {
   const std::vector<std::uint64_t> seeds{1, 5, 7, 8};
   const std::vector<double> rates{5, 15, 1800};
-  const auto dir = std::filesystem::temp_directory_path() / "pulvis_test_bed_rate";
+  const auto dir = pulvis::test::tmp_path("pulvis_test_bed_rate");
   std::filesystem::create_directories(dir);
   const std::string ck = (dir / "prepared.h5").string();
   auto spec = [](std::uint64_t seed, double rate) {
@@ -228,7 +229,7 @@ TEST_CASE("bed: a run interrupted at a checkpoint and resumed is bit-identical",
   const long stop = total / 2 + 3;
   REQUIRE(stop % spec.servo_every != 0);
 
-  const auto dir = std::filesystem::temp_directory_path() / "pulvis_test_bed_resume";
+  const auto dir = pulvis::test::tmp_path("pulvis_test_bed_resume");
   std::filesystem::remove_all(dir);
   BedOutputs out;
   out.dir = dir.string();

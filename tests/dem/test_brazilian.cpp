@@ -14,6 +14,7 @@
 
 #include "common/error.hpp"
 #include "dem/brazilian.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis::dem;
 
@@ -22,7 +23,7 @@ namespace {
 /// or FCC; centres with x² + y² <= (D/2)² and |z| <= t/2.
 std::string lattice_disc_csv(const std::string& name, double diameter_m, double thickness_m,
                              double radius_m, bool fcc) {
-  const auto path = std::filesystem::temp_directory_path() / ("pulvis_" + name + ".csv");
+  const auto path = pulvis::test::tmp_path("pulvis_" + name + ".csv");
   std::ofstream o(path);
   o.precision(17);
   o << "x_m,y_m,z_m,radius_m\n";
@@ -220,7 +221,7 @@ TEST_CASE("brazilian: each specimen is cut from its own seeded packing; same see
       CHECK(brazilian_packing_seed(7, k) != brazilian_packing_seed(7, l));
       CHECK(brazilian_crop_seed(7, k) != brazilian_crop_seed(7, l));
     }
-  const auto cache = std::filesystem::temp_directory_path() / "pulvis_brazilian_seeded_cache";
+  const auto cache = pulvis::test::tmp_path("pulvis_brazilian_seeded_cache");
   std::filesystem::remove_all(cache);
   BrazilianCalibrationSpec c;
   c.specimen = base_spec();

@@ -9,6 +9,7 @@
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
 #include "dem/packing.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -16,7 +17,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path temp_file(const std::string& name) {
-  return fs::temp_directory_path() / ("pulvis_test_packing_" + name);
+  return pulvis::test::tmp_path("pulvis_test_packing_" + name);
 }
 
 void write_text(const fs::path& p, const std::string& text) {

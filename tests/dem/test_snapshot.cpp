@@ -8,6 +8,7 @@
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
 #include "dem/snapshot.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -82,7 +83,7 @@ SnapshotFrame make_frame(int n, double t) {
 }  // namespace
 
 TEST_CASE("HDF5 snapshot round trip and an XDMF sidecar naming existing datasets") {
-  const fs::path dir = fs::temp_directory_path() / "pulvis_test_snapshot_roundtrip";
+  const fs::path dir = pulvis::test::tmp_path("pulvis_test_snapshot_roundtrip");
   fs::remove_all(dir);
   SnapshotWriter w(dir, "impact");
   const SnapshotFrame f0 = make_frame(7, 0.0), f1 = make_frame(5, 2.5e-6);
@@ -137,7 +138,7 @@ TEST_CASE("HDF5 snapshot round trip and an XDMF sidecar naming existing datasets
 }
 
 TEST_CASE("Time series CSV: header with units, atomic rewrites, row checks") {
-  const fs::path path = fs::temp_directory_path() / "pulvis_test_snapshot_energy.csv";
+  const fs::path path = pulvis::test::tmp_path("pulvis_test_snapshot_energy.csv");
   fs::remove(path);
   {
     TimeSeriesCsv csv(path, TimeSeriesCsv::energy_columns(), std::chrono::seconds(0));

@@ -14,6 +14,7 @@
 #include "pbm/mill_output.hpp"
 #include "pbm/mill_run.hpp"
 #include "pbm/psd.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::pbm;
@@ -95,7 +96,7 @@ TEST_CASE("config: HGI breakage equals the Austin parameters of MODEL.md's table
 }
 
 TEST_CASE("config: vertical spindle units, classifier table file, external kernels") {
-  const fs::path dir = fs::temp_directory_path() / "pulvis_test_mill_config_vsm";
+  const fs::path dir = pulvis::test::tmp_path("pulvis_test_mill_config_vsm");
   fs::create_directories(dir);
   {
     std::ofstream t(dir / "cls.csv");
@@ -162,7 +163,7 @@ TEST_CASE("config: every shipped example reads and validates") {
 }
 
 TEST_CASE("outputs: psd.csv rows, result.h5 data and provenance, run.json") {
-  const fs::path dir = fs::temp_directory_path() / "pulvis_test_mill_config_outputs";
+  const fs::path dir = pulvis::test::tmp_path("pulvis_test_mill_config_outputs");
   fs::remove_all(dir);
   fs::create_directories(dir);
   auto cfg = parse_mill_config(with(kThreeClass, "%METHOD%", "exact"), "three.toml");
