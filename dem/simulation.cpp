@@ -583,8 +583,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     run_chunk(0);
     after(0, 0, 0, std::ptrdiff_t(n));
   } else {
-    // Sphere block c adds to what chunk 0 summed into it the segments that cover it, in chunk
-    // order, and then runs what only needs a sphere's own force (planes, integration).
+    // Sphere block c adds to what its own chunk summed in place the spills of the earlier
+    // chunks that reach it, in chunk order, and then runs what only needs a sphere's own force
+    // (planes, integration).
     auto finish_block = [&](int tid, int c) {
       const Chunk& ch = chunks_[std::size_t(c)];
       const std::int32_t s0 = ch.s0, s1 = ch.s1;
