@@ -202,31 +202,15 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
     if (x < 6 * s.agglomerate.sphere_radius_m)
       cp.fail("sizes_mm", fmt(x * 1e3),
               "sizes >= 3 sphere diameters (" + fmt(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
-  s.target_young_Pa =
-      cp.positive("target_young_Pa", cp.get_double_or("target_young_Pa", s.target_young_Pa));
-  s.broken_if_largest_below = cp.get_double_or("broken_if_largest_below", 0.9);
-  if (!(s.broken_if_largest_below > 0 && s.broken_if_largest_below <= 1))
-    cp.fail("broken_if_largest_below", fmt(s.broken_if_largest_below), "a fraction in (0, 1]");
-  s.quiet_time_s = cp.positive("quiet_time_s", cp.get_double_or("quiet_time_s", s.quiet_time_s));
-
-  const auto run = root.optional_table("run");
-  const bool dt_given = run && run->has("dt_safety");
-  if (preset && !dt_given) s.dt_safety = preset->dt_safety;
-  if (run) {
-    run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
-    s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
-    // MODEL §1.6: Δt = f_s·Δt_P; above 1 the leapfrog of a bonded packing is unstable.
-    if (!(s.dt_safety > 0 && s.dt_safety <= 1))
-      run->fail("dt_safety", fmt(s.dt_safety), "a safety factor in (0, 1] (MODEL.md 1.6)");
-    s.end_time_s = run->positive("end_time_s", run->get_double_or("end_time_s", s.end_time_s));
-    c.threads = static_cast<int>(read_int_at_least(*run, "threads", 1, 1, 1024));
-    s.damping = run->get_double_or("damping", 0.0);
-    if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", fmt(s.damping), "in [0, 1)");
-  }
+  // The impact's outcome keys and [run], as an impact scene reads them; the preset's dt_safety
+  // where [run] leaves it out (the note here names the value).
+  dem::read_impact_outcome(cp, s);
+  dem::FidelityRecord rec;
+  if (preset) rec.preset = preset->name;
+  const bool dt_given =
+      dem::read_impact_run(root, cp, preset ? preset->dt_safety : 0, s, rec, nullptr);
   note(!dt_given, "run.dt_safety = " + fmt(s.dt_safety));
-  if (s.quiet_time_s >= s.end_time_s)
-    cp.fail("quiet_time_s", fmt(s.quiet_time_s),
-            "shorter than run.end_time_s = " + fmt(s.end_time_s));
+  c.threads = s.threads;  // [run] threads: cases at once
   s.threads = 1;
   if (preset) {
     c.fidelity = preset->name;

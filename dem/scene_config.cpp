@@ -25,17 +25,30 @@ int read_threads(const TomlTable& t, const std::string& key) {
   return static_cast<int>(n);
 }
 
+// [run] dt_safety, else FALLBACK: MODEL §1.6, Δt = f_s·Δt_P; above 1 the step exceeds the
+// P-wave step and the leapfrog of a dense bonded packing is unstable.
+double read_dt_safety(const TomlTable& run, double fallback) {
+  const double f = run.get_double_or("dt_safety", fallback);
+  if (!(f > 0 && f <= 1))
+    run.fail("dt_safety", format_number(f),
+             "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
+  return f;
+}
+
+// [run] damping (Cundall's local damping, MODEL §1.6), else FALLBACK.
+double read_damping(const TomlTable& run, double fallback) {
+  const double d = run.get_double_or("damping", fallback);
+  if (!(d >= 0 && d < 1)) run.fail("damping", format_number(d), "in [0, 1)");
+  return d;
+}
+
 void read_brazilian_run(const TomlTable& root, BrazilianSpec& s) {
   auto run = root.optional_table("run");
   if (!run) return;
   run->check_keys({"dt_safety", "threads", "damping"});
-  s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
-  if (!(s.dt_safety > 0 && s.dt_safety <= 1))
-    run->fail("dt_safety", format_number(s.dt_safety),
-              "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
+  s.dt_safety = read_dt_safety(*run, s.dt_safety);
   s.threads = read_threads(*run, "threads");
-  s.damping = run->get_double_or("damping", s.damping);
-  if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", format_number(s.damping), "in [0, 1)");
+  s.damping = read_damping(*run, s.damping);
 }
 
 }  // namespace
@@ -74,6 +87,35 @@ SphereRadius read_sphere_radius(const TomlTable* t, double size_m, double preset
 void check_sphere_radius_bounds(const TomlTable& t, double radius_m) {
   if (radius_m < kMinRadius_m || radius_m > kMaxRadius_m)
     t.fail("sphere_radius_um", format_number(radius_m * 1e6), "in [1, 1e5] um");
+}
+
+void read_impact_outcome(const TomlTable& t, ImpactSpec& s) {
+  s.target_young_Pa =
+      t.positive("target_young_Pa", t.get_double_or("target_young_Pa", s.target_young_Pa));
+  s.broken_if_largest_below = t.get_double_or("broken_if_largest_below", 0.9);
+  if (!(s.broken_if_largest_below > 0 && s.broken_if_largest_below <= 1))
+    t.fail("broken_if_largest_below", format_number(s.broken_if_largest_below),
+           "a fraction in (0, 1]");
+  s.quiet_time_s = t.positive("quiet_time_s", t.get_double_or("quiet_time_s", s.quiet_time_s));
+}
+
+bool read_impact_run(const TomlTable& root, const TomlTable& outcome, double preset_dt_safety,
+                     ImpactSpec& s, FidelityRecord& rec, FidelityRecord* record) {
+  const auto run = root.optional_table("run");
+  const bool dt_given = run && run->has("dt_safety");
+  rec.fill(preset_dt_safety, dt_given, "run.dt_safety", s.dt_safety);
+  if (record) *record = rec;
+  if (run) {
+    run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
+    s.dt_safety = read_dt_safety(*run, s.dt_safety);
+    s.end_time_s = run->positive("end_time_s", run->get_double_or("end_time_s", s.end_time_s));
+    s.threads = read_threads(*run, "threads");
+    s.damping = read_damping(*run, 0.0);
+  }
+  if (s.quiet_time_s >= s.end_time_s)
+    outcome.fail("quiet_time_s", format_number(s.quiet_time_s),
+                 "shorter than run.end_time_s = " + format_number(s.end_time_s));
+  return dt_given;
 }
 
 Material read_material(const TomlTable& t) {
@@ -192,35 +234,9 @@ ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
                  : ImpactSpec::Target::plane;
   s.speed_m_s = im.positive("speed_m_s", im.get_double("speed_m_s"));
   if (s.speed_m_s > 1000) im.fail("speed_m_s", format_number(s.speed_m_s), "a speed <= 1000 m/s");
-  s.target_young_Pa =
-      im.positive("target_young_Pa", im.get_double_or("target_young_Pa", s.target_young_Pa));
-  s.broken_if_largest_below = im.get_double_or("broken_if_largest_below", 0.9);
-  if (!(s.broken_if_largest_below > 0 && s.broken_if_largest_below <= 1))
-    im.fail("broken_if_largest_below", format_number(s.broken_if_largest_below), "a fraction in (0, 1]");
-  s.quiet_time_s = im.positive("quiet_time_s", im.get_double_or("quiet_time_s", s.quiet_time_s));
+  read_impact_outcome(im, s);
   s.orientation_seed = read_seed(im, "orientation_seed", 1);
-
-  const auto run_table = root.optional_table("run");
-  if (preset)
-    rec.fill(preset->dt_safety, run_table && run_table->has("dt_safety"), "run.dt_safety",
-             s.dt_safety);
-  if (record) *record = rec;
-  if (const auto& run = run_table) {
-    run->check_keys({"dt_safety", "end_time_s", "threads", "damping"});
-    s.dt_safety = run->get_double_or("dt_safety", s.dt_safety);
-    // MODEL §1.6: Δt = f_s·Δt_P; above 1 the step exceeds the P-wave step and the leapfrog
-    // of a dense bonded packing is unstable.
-    if (!(s.dt_safety > 0 && s.dt_safety <= 1))
-      run->fail("dt_safety", format_number(s.dt_safety),
-                "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
-    s.end_time_s = run->positive("end_time_s", run->get_double_or("end_time_s", s.end_time_s));
-    s.threads = read_threads(*run, "threads");
-    s.damping = run->get_double_or("damping", 0.0);
-    if (!(s.damping >= 0 && s.damping < 1)) run->fail("damping", format_number(s.damping), "in [0, 1)");
-  }
-  if (s.quiet_time_s >= s.end_time_s)
-    im.fail("quiet_time_s", format_number(s.quiet_time_s),
-            "shorter than run.end_time_s = " + format_number(s.end_time_s));
+  read_impact_run(root, im, preset ? preset->dt_safety : 0, s, rec, record);
   return s;
 }
 

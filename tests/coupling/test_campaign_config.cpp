@@ -2,6 +2,7 @@
 // InputError naming the key, and a hash that follows results, not formatting.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "common/error.hpp"
@@ -41,13 +42,22 @@ CampaignConfig read(const std::string& text) {
   return read_campaign_config(pulvis::parse_toml(text, "campaign_test.toml"));
 }
 
-std::string input_error_key(const std::string& text) {
+// The InputError TEXT raises, none if it reads.
+std::optional<pulvis::InputError> input_error(const std::string& text) {
   try {
     read(text);
   } catch (const pulvis::InputError& e) {
-    return e.key();
+    return e;
   }
-  return "(accepted)";
+  return std::nullopt;
+}
+std::string input_error_key(const std::string& text) {
+  const auto e = input_error(text);
+  return e ? e->key() : "(accepted)";
+}
+std::string input_error_message(const std::string& text) {
+  const auto e = input_error(text);
+  return e ? e->what() : "(accepted)";
 }
 
 }  // namespace
@@ -180,27 +190,55 @@ TEST_CASE("campaign config: the sphere size keys") {
     s.replace(s.find("sphere_radius_um = 100"), 22, lines);
     return config(s);
   };
-  auto error_of = [](const std::string& text) -> std::string {
-    try {
-      read(text);
-    } catch (const pulvis::InputError& e) {
-      return e.what();
-    }
-    return "(accepted)";
-  };
   // Neither key, no preset: the documented default R = 100 um.
   CHECK(read(radius("")).impact.agglomerate.sphere_radius_m == Approx(100e-6).epsilon(1e-15));
   // spheres_across counts across the smallest size: R = 1 mm / (2 x 4) = 125 um.
   CHECK(read(radius("spheres_across = 4")).impact.agglomerate.sphere_radius_m ==
         Approx(125e-6).epsilon(1e-15));
-  CHECK(error_of(radius("spheres_across = 4\nsphere_radius_um = 50")) ==
+  CHECK(input_error_message(radius("spheres_across = 4\nsphere_radius_um = 50")) ==
         "campaign_test.toml: key 'campaign.spheres_across' = 4: expected either sphere_radius_um "
         "or spheres_across, not both");
   CHECK(input_error_key(radius("spheres_across = 0")) == "campaign.spheres_across");
   CHECK(input_error_key(radius("sphere_radius_um = -3")) == "campaign.sphere_radius_um");
   // Out of [1 um, 10 cm]: named sphere_radius_um also when spheres_across set it
   // (R = 1 mm / 2e6 = 5e-4 um).
-  CHECK(error_of(radius("spheres_across = 1e6")) ==
+  CHECK(input_error_message(radius("spheres_across = 1e6")) ==
         "campaign_test.toml: key 'campaign.sphere_radius_um' = 0.0005: expected in [1, 1e5] um");
   CHECK(input_error_key(radius("sphere_radius_um = 0.5")) == "campaign.sphere_radius_um");
+}
+
+TEST_CASE("campaign config: the impact's outcome and [run] keys read as in an impact scene") {
+  // Defaults (those data/campaigns/demo.toml's comments and an impact scene name), and given
+  // values reaching the spec (copied, not computed: compared exactly).
+  auto values = [](const CampaignConfig& c) {
+    const pulvis::dem::ImpactSpec& s = c.impact;
+    return std::vector<double>{
+        s.target_young_Pa, s.broken_if_largest_below, s.quiet_time_s, s.dt_safety, s.end_time_s,
+        s.damping,         double(c.threads)};
+  };
+  CHECK(values(read(config(kGood))) == std::vector<double>{210e9, 0.9, 2e-5, 0.5, 2e-4, 0, 1});
+  CHECK(values(read(config(kGood + "\ntarget_young_Pa = 3e9\nbroken_if_largest_below = 0.75\n"
+                                   "quiet_time_s = 5e-5",
+                           "[run]\ndt_safety = 0.25\nend_time_s = 3e-4\ndamping = 0.1\n"
+                           "threads = 3\n"))) ==
+        std::vector<double>{3e9, 0.75, 5e-5, 0.25, 3e-4, 0.1, 3});
+  // The outcome keys are [campaign]'s; the messages are an impact scene's.
+  const std::string f = "campaign_test.toml: key '";
+  CHECK(input_error_message(config(kGood + "\ntarget_young_Pa = -1")) ==
+        f + "campaign.target_young_Pa' = -1: expected a positive number");
+  CHECK(input_error_message(config(kGood + "\nbroken_if_largest_below = 0")) ==
+        f + "campaign.broken_if_largest_below' = 0: expected a fraction in (0, 1]");
+  CHECK(input_error_message(config(kGood + "\nquiet_time_s = 0")) ==
+        f + "campaign.quiet_time_s' = 0: expected a positive number");
+  CHECK(input_error_message(config(kGood, "[run]\nend_time_s = 1e-5\n")) ==
+        f + "campaign.quiet_time_s' = 2e-05: expected shorter than run.end_time_s = 1e-05");
+  CHECK(input_error_message(config(kGood, "[run]\ndt_safety = 1.5\n")) ==
+        f + "run.dt_safety' = 1.5: expected a safety factor in (0, 1] (larger steps are unstable, "
+            "MODEL.md 1.6)");
+  CHECK(input_error_message(config(kGood, "[run]\nthreads = 1025\n")) ==
+        f + "run.threads' = 1025: expected an integer in [1, 1024]");
+  CHECK(input_error_message(config(kGood, "[run]\ndamping = 1\n")) ==
+        f + "run.damping' = 1: expected in [0, 1)");
+  CHECK(input_error_message(config(kGood, "[run]\nend_time_s = 0\n")) ==
+        f + "run.end_time_s' = 0: expected a positive number");
 }

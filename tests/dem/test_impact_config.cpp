@@ -280,3 +280,103 @@ TEST_CASE("impact scene: the sphere size keys' errors", "[scene_config]") {
     CHECK_THAT(e.what(), Catch::Matchers::Contains("= (given): expected no generator key"));
   }
 }
+
+namespace {
+// The message of a plane scene with IMPACT lines in [impact] and RUN lines in [run] ("-": no
+// [run] table), "(accepted)" if it reads.
+std::string impact_run_error(const std::string& impact, const std::string& run) {
+  try {
+    read_impact_scene(parse_toml(kMaterial +
+                                     "[agglomerate]\ndiameter_mm = 1.2\n[impact]\n"
+                                     "target = \"plane\"\nspeed_m_s = 10\n" +
+                                     impact + (run == "-" ? "" : "\n[run]\n" + run + "\n"),
+                                 "scene.toml"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+}  // namespace
+
+TEST_CASE("impact scene: outcome and [run] keys, defaults, bounds and the order of errors",
+          "[scene_config]") {
+  // Defaults when the keys are left out: those data/scenes/impact_plane.toml documents.
+  const ImpactSpec d = read_impact_scene(parse_toml(
+      kMaterial +
+          "[agglomerate]\ndiameter_mm = 1.2\n[impact]\ntarget = \"plane\"\nspeed_m_s = 10\n",
+      "scene.toml"));
+  CHECK(d.target_young_Pa == 210e9);
+  CHECK(d.broken_if_largest_below == 0.9);
+  CHECK(d.quiet_time_s == 2e-5);
+  CHECK(d.dt_safety == 0.5);
+  CHECK(d.end_time_s == 2e-4);
+  CHECK(d.threads == 1);
+  CHECK(d.damping == 0);
+  // The ends of the documented ranges that belong to them.
+  CHECK(impact_run_error("broken_if_largest_below = 1",
+                         "dt_safety = 1\nthreads = 1024\ndamping = 0") == "(accepted)");
+  const std::string f = "scene.toml: key '";
+  struct Bad {
+    const char* impact;
+    const char* run;
+    std::string message;
+  };
+  const std::vector<Bad> bad = {
+      {"target_young_Pa = 0", "-", f + "impact.target_young_Pa' = 0: expected a positive number"},
+      {"broken_if_largest_below = 0", "-",
+       f + "impact.broken_if_largest_below' = 0: expected a fraction in (0, 1]"},
+      {"broken_if_largest_below = 1.5", "-",
+       f + "impact.broken_if_largest_below' = 1.5: expected a fraction in (0, 1]"},
+      {"quiet_time_s = 0", "-", f + "impact.quiet_time_s' = 0: expected a positive number"},
+      // The stop rule needs quiet time before the time limit: equal is refused.
+      {"quiet_time_s = 2e-4", "-",
+       f + "impact.quiet_time_s' = 0.0002: expected shorter than run.end_time_s = 0.0002"},
+      {"", "end_time_s = 1e-5",
+       f + "impact.quiet_time_s' = 2e-05: expected shorter than run.end_time_s = 1e-05"},
+      {"", "dt_safety = 0",
+       f + "run.dt_safety' = 0: expected a safety factor in (0, 1] (larger steps are unstable, "
+           "MODEL.md 1.6)"},
+      {"", "dt_safety = 1.5",
+       f + "run.dt_safety' = 1.5: expected a safety factor in (0, 1] (larger steps are "
+           "unstable, MODEL.md 1.6)"},
+      {"", "end_time_s = 0", f + "run.end_time_s' = 0: expected a positive number"},
+      {"", "threads = 0", f + "run.threads' = 0: expected an integer in [1, 1024]"},
+      {"", "threads = 1025", f + "run.threads' = 1025: expected an integer in [1, 1024]"},
+      {"", "damping = 1", f + "run.damping' = 1: expected in [0, 1)"},
+      {"", "damping = -0.1", f + "run.damping' = -0.1: expected in [0, 1)"},
+      {"", "seed = 3",
+       f + "run.seed' = 3: expected a known key here (damping, dt_safety, end_time_s, threads)"},
+      // Order: [impact] before [run], [run] in the order dt_safety, end_time_s, threads,
+      // damping, and the quiet time against the time limit last.
+      {"broken_if_largest_below = 2", "dt_safety = 2",
+       f + "impact.broken_if_largest_below' = 2: expected a fraction in (0, 1]"},
+      {"", "damping = 2\nthreads = 0\nend_time_s = -1\ndt_safety = 2",
+       f + "run.dt_safety' = 2: expected a safety factor in (0, 1] (larger steps are unstable, "
+           "MODEL.md 1.6)"},
+      {"", "damping = 2\nthreads = 0\nend_time_s = -1",
+       f + "run.end_time_s' = -1: expected a positive number"},
+      {"", "damping = 2\nthreads = 0", f + "run.threads' = 0: expected an integer in [1, 1024]"},
+      {"quiet_time_s = 5e-4", "damping = 2", f + "run.damping' = 2: expected in [0, 1)"},
+  };
+  for (const Bad& b : bad) {
+    INFO("[impact] " << b.impact << " / [run] " << b.run);
+    CHECK(impact_run_error(b.impact, b.run) == b.message);
+  }
+}
+
+TEST_CASE("impact scene: a preset's dt_safety fills a [run] that leaves it out",
+          "[scene_config][fidelity]") {
+  FidelityDefaults p;
+  p.name = "p";
+  p.dt_safety = 0.3;
+  FidelityRecord rec;
+  const ImpactSpec s = read_impact_scene(
+      parse_toml(kMaterial + "[agglomerate]\ndiameter_mm = 1.2\n[impact]\ntarget = \"plane\"\n"
+                             "speed_m_s = 10\n[run]\nend_time_s = 1e-4\n",
+                 "scene.toml"),
+      &p, &rec);
+  CHECK(s.dt_safety == 0.3);
+  CHECK(s.end_time_s == 1e-4);
+  CHECK(rec.from_preset == std::vector<std::string>{"run.dt_safety"});
+  CHECK(rec.from_config.empty());
+}
