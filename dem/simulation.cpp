@@ -533,41 +533,41 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     };
 
     auto sweeps = [&](auto spill) {
-    sweep(
-        bonds, std::ptrdiff_t(b0), std::ptrdiff_t(b1), std::true_type{}, spill,
-        [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
-          if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
-          b.fn = 0;
-          b.fs.setZero();
-          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vrel, dt);
-          return true;
-        },
-        [&](Bond& b, const PairGeometry& g) {
-          if (!b.intact) return Load{broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke),
-                                     Vec3::Zero()};
-          const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
-          if (st.broke != BreakMode::none) {
-            released += st.released_J;
-            ch.events.push_back({now, b.i, b.j, st.broke});
-          }
-          return Load{st.force_on_j, Moments ? st.moment_on_j : Vec3::Zero()};
-        });
+      sweep(
+          bonds, std::ptrdiff_t(b0), std::ptrdiff_t(b1), std::true_type{}, spill,
+          [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
+            if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
+            b.fn = 0;
+            b.fs.setZero();
+            if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(b.fv, r, vrel, dt);
+            return true;
+          },
+          [&](Bond& b, const PairGeometry& g) {
+            if (!b.intact)
+              return Load{broken_bond_force<Friction, Viscous>(b, g, tphi, dt, ke), Vec3::Zero()};
+            const BondStep st = intact_bond_force<Moments, Friction>(b, g, tphi, dt);
+            if (st.broke != BreakMode::none) {
+              released += st.released_J;
+              ch.events.push_back({now, b.i, b.j, st.broke});
+            }
+            return Load{st.force_on_j, Moments ? st.moment_on_j : Vec3::Zero()};
+          });
 
-    sweep(
-        contacts, std::ptrdiff_t(c0), std::ptrdiff_t(c1), std::bool_constant<Friction>{}, spill,
-        [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
-          const double rs = R[c.i] + R[c.j];
-          if (d2 < rs * rs) return false;
-          c.fn = 0;
-          if constexpr (Friction) c.fs.setZero();
-          // The contact ended: the second half of its last dashpot work (vn has no rotational
-          // part).
-          if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vrel, dt);
-          return true;
-        },
-        [&](Contact& c, const PairGeometry& g) {
-          return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
-        });
+      sweep(
+          contacts, std::ptrdiff_t(c0), std::ptrdiff_t(c1), std::bool_constant<Friction>{}, spill,
+          [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
+            const double rs = R[c.i] + R[c.j];
+            if (d2 < rs * rs) return false;
+            c.fn = 0;
+            if constexpr (Friction) c.fs.setZero();
+            // The contact ended: the second half of its last dashpot work (vn has no rotational
+            // part).
+            if constexpr (Viscous) ke.viscous_J += dashpot_tail_J(c.fv, r, vrel, dt);
+            return true;
+          },
+          [&](Contact& c, const PairGeometry& g) {
+            return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
+          });
     };
     if (ch.hi > s1)
       sweeps(std::true_type{});
