@@ -168,8 +168,35 @@ double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, do
   return sum;
 }
 
+OutcomeSeparation outcomes_separation(const std::vector<ProbabilityCell>& cells) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double unbroken = -kInf, broken = kInf;
+  for (const auto& c : cells) {
+    const double xw = c.size_m * c.W_J_per_kg;
+    if (c.n - c.broken > 0) unbroken = std::max(unbroken, xw);
+    if (c.broken > 0) broken = std::min(broken, xw);
+  }
+  if (!std::isfinite(unbroken) || !std::isfinite(broken)) return {false, kNaN, kNaN};
+  return {unbroken < broken || same(unbroken, broken), unbroken, broken};
+}
+
 std::string standard_errors_note(const ProbabilityFit& fit) {
   if (fit.standard_errors_available) return "";
+  if (fit.separated) {
+    const std::string lo = format_number(fit.separation_unbroken_x_w),
+                      hi = format_number(fit.separation_broken_x_w);
+    const bool at_one = same(fit.separation_unbroken_x_w, fit.separation_broken_x_w);
+    const std::string pattern =
+        at_one ? "the only cells with some broken and some not sit at x*W_m = " + lo +
+                     " J m/kg; every impact below it stayed whole and every one above it broke"
+               : "no cell has some broken and some not: every impact up to x*W_m = " + lo +
+                     " J m/kg stayed whole and every one from " + hi + " J m/kg broke";
+    const std::string todo = at_one ? "just below and just above " + lo
+                                    : "between " + lo + " and " + hi;
+    return "no standard errors for f_Mat and x*W_m,min: f_Mat is unbounded above (its 95% "
+           "interval reaches infinity) because the energies do not resolve the breakage "
+           "transition (" + pattern + "); add energies with x*W_m " + todo + " J m/kg";
+  }
   const std::string why =
       fit.information_singular
           ? "the best threshold x*W_m,min = " + format_number(fit.x_w_min_J_m_per_kg) +
@@ -276,11 +303,32 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     fit.information_singular = true;
     fit.f_mat_se = fit.x_w_min_se = fit.correlation = std::numeric_limits<double>::quiet_NaN();
   }
-  fit.standard_errors_available = std::isfinite(fit.f_mat_se) && std::isfinite(fit.x_w_min_se);
+  // Separated outcomes: -ln L keeps falling as f -> infinity (a step at the threshold), so the
+  // optimizer stopped somewhere on that slope and its SEs are artefacts (finite but arbitrary).
+  const auto sep = outcomes_separation(cells);
+  fit.separated = sep.separated;
+  fit.separation_unbroken_x_w = sep.separated ? sep.unbroken_x_w : std::nan("");
+  fit.separation_broken_x_w = sep.separated ? sep.broken_x_w : std::nan("");
+  fit.standard_errors_available =
+      std::isfinite(fit.f_mat_se) && std::isfinite(fit.x_w_min_se) && !fit.separated;
 
   // Profile likelihood. For fixed f the NLL is convex in C (z linear in C, L convex in z), and
   // for fixed C convex in f: the inner minimizations are unimodal, golden section is exact enough.
-  const double nll0 = fit.neg_log_likelihood;
+  // The reference is the minimum of -ln L, for separated outcomes its infimum as f -> infinity:
+  // the cells at the threshold x W = broken_x_w keep a common z = f k (x W - C) when C = x W - z/f
+  // (k = 1 for DEM cells), all others reach P = 0 below and P = 1 above, so the infimum is the
+  // best z for the threshold cells alone (0 with no cell there that is mixed).
+  double nll0 = fit.neg_log_likelihood;
+  if (fit.separated) {
+    auto at_threshold = [&](double log_z) {
+      double sum = 0;
+      for (const auto& c : cells)
+        if (same(c.size_m * c.W_J_per_kg, sep.broken_x_w))
+          sum += cell_terms(c.impacts * std::exp(log_z), c.n, c.broken).L;
+      return sum;
+    };
+    nll0 = std::min(nll0, at_threshold(golden_min(at_threshold, -40.0, 5.0)));
+  }
   auto profile_f = [&](double f) {  // min over C in [0, C_max)
     auto g = [&](double C) { return breakage_neg_log_likelihood(cells, f, C); };
     const double C = golden_min(g, 0.0, tr.c_max * (1 - 1e-12));
@@ -308,9 +356,12 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     return dir > 0 ? bisect(rise, inner, outer)
                    : bisect([&](double v) { return -rise(v); }, outer, inner);
   };
-  const double f_step = fit.information_singular ? 0.25 * best_f : fit.f_mat_se;
+  const double f_step =
+      fit.information_singular || fit.separated ? 0.25 * best_f : fit.f_mat_se;
   fit.f_mat_ci_low = bracket_and_bisect(profile_f, best_f, -1, f_step, 0.0);
-  fit.f_mat_ci_high = bracket_and_bisect(profile_f, best_f, +1, f_step, 0.0);
+  // Separated: the profile of f never rises again above best_f (-ln L falls towards nll0).
+  fit.f_mat_ci_high =
+      fit.separated ? kInf : bracket_and_bisect(profile_f, best_f, +1, f_step, 0.0);
   const double C_hat = fit.x_w_min_J_m_per_kg;
   double C_step = std::min(fit.x_w_min_se, 0.25 * (tr.c_max - C_hat));
   if (!(C_step > 0)) C_step = 0.01 * tr.c_max;

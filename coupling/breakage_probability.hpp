@@ -57,10 +57,31 @@ struct ProbabilityFit {
   /// True when the optimum sits at x_w_min = 0 (the data show no threshold): the SE of x_w_min
   /// then describes a one-sided quantity and should be read with the profile interval.
   bool x_w_min_at_bound = false;
-  /// True iff f_mat_se and x_w_min_se are finite (false with information_singular): the flag
-  /// kernels.h5 stores as `standard_errors_available`.
+  /// True when the outcomes are separated in x W_m (see outcomes_separation): -ln L has no
+  /// finite minimum in f_Mat (it keeps falling as f_Mat -> infinity), so the SEs at the
+  /// optimizer's stopping point mean nothing and f_mat_ci_high is +infinity.
+  bool separated = false;
+  /// With `separated`: the highest x W_m with an unbroken impact and the lowest with a broken
+  /// one [J m/kg] (equal when the only mixed cells sit at one x W_m); NaN in a fit that is not.
+  double separation_unbroken_x_w = 0, separation_broken_x_w = 0;
+  /// True iff f_mat_se and x_w_min_se are finite and the outcomes are not separated (false with
+  /// information_singular or separated): the flag kernels.h5 stores as
+  /// `standard_errors_available`.
   bool standard_errors_available = true;
 };
+
+/// Separation of outcomes in x W_m, decided from the data alone: `separated` iff every impact at
+/// an x W_m above some threshold broke and every impact below it did not, i.e. the highest x W_m
+/// with an unbroken impact (`unbroken_x_w`) is <= the lowest with a broken one (`broken_x_w`).
+/// Then P = a step at the threshold (f_Mat -> infinity) fits better than any finite f_Mat. With
+/// `unbroken_x_w` < `broken_x_w` no cell has both broken and unbroken impacts; with equality the
+/// only such cells sit at that one x W_m. Cells with n = 0 are ignored; both x W_m are NaN when
+/// there is no broken or no unbroken impact.
+struct OutcomeSeparation {
+  bool separated = false;
+  double unbroken_x_w = 0, broken_x_w = 0;
+};
+OutcomeSeparation outcomes_separation(const std::vector<ProbabilityCell>& cells);
 
 /// "" when FIT has standard errors, else one line saying why not and what still holds.
 std::string standard_errors_note(const ProbabilityFit& fit);
@@ -76,6 +97,8 @@ double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, do
 /// std::invalid_argument when the data cannot identify the parameters (no broken or no unbroken
 /// trial) and pulvis::RuntimeError when the minimizer fails. An optimum where the observed
 /// information is not positive definite gives NaN standard errors (information_singular).
+/// Separated outcomes (outcomes_separation) still give a fit, flagged `separated`, with
+/// standard_errors_available false and f_mat_ci_high = +infinity.
 ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cells);
 
 }  // namespace pulvis::coupling

@@ -99,6 +99,9 @@ void write_kernels_h5(const fs::path& file, const Kernels& k) {
     f.set_attr("/", "x_w_min_at_bound", std::int64_t{p.x_w_min_at_bound ? 1 : 0});
     f.set_attr("/", "standard_errors_available",
                std::int64_t{p.standard_errors_available ? 1 : 0});
+    f.set_attr("/", "separated", std::int64_t{p.separated ? 1 : 0});
+    f.set_attr("/", "separation_unbroken_x_w", p.separated ? p.separation_unbroken_x_w : kNaN);
+    f.set_attr("/", "separation_broken_x_w", p.separated ? p.separation_broken_x_w : kNaN);
     f.set_attr("/", "trials", static_cast<std::int64_t>(p.trials));
     f.set_attr("/", "A", k.jk.A);
     f.set_attr("/", "b", k.jk.b_per_kWh_per_t);
@@ -179,17 +182,28 @@ Kernels read_kernels(const fs::path& file) {
   p.correlation = f.attr_double("/", "f_mat_x_w_min_correlation");
   p.neg_log_likelihood = f.attr_double("/", "neg_log_likelihood");
   p.x_w_min_at_bound = f.attr_int("/", "x_w_min_at_bound") != 0;
-  // Files before standard_errors_available: the SEs are available iff they are finite.
+  // Files before `separated` were written as not separated; files before
+  // standard_errors_available: the SEs are available iff they are finite.
+  p.separated = f.has_attr("/", "separated") && f.attr_int("/", "separated") != 0;
+  p.separation_unbroken_x_w = p.separated ? f.attr_double("/", "separation_unbroken_x_w") : kNaN;
+  p.separation_broken_x_w = p.separated ? f.attr_double("/", "separation_broken_x_w") : kNaN;
+  if (p.separated && !(p.separation_unbroken_x_w >= 0 &&
+                       p.separation_broken_x_w >= p.separation_unbroken_x_w))
+    throw InputError(name, "separation_unbroken_x_w / separation_broken_x_w",
+                     format_number(p.separation_unbroken_x_w) + " / " +
+                         format_number(p.separation_broken_x_w),
+                     "0 <= unbroken <= broken when separated = 1");
   const bool se_finite = std::isfinite(p.f_mat_se) && std::isfinite(p.x_w_min_se);
   p.standard_errors_available = f.has_attr("/", "standard_errors_available")
                                     ? f.attr_int("/", "standard_errors_available") != 0
-                                    : se_finite;
-  if (p.standard_errors_available != se_finite)
+                                    : se_finite && !p.separated;
+  if (p.standard_errors_available != (se_finite && !p.separated))
     throw InputError(name, "standard_errors_available",
                      std::string(p.standard_errors_available ? "1" : "0") + " with f_mat_se = " +
                          format_number(p.f_mat_se) + ", x_w_min_se = " +
-                         format_number(p.x_w_min_se),
-                     "1 exactly when both standard errors are finite");
+                         format_number(p.x_w_min_se) + ", separated = " +
+                         (p.separated ? "1" : "0"),
+                     "1 exactly when both standard errors are finite and separated = 0");
   p.trials = static_cast<std::size_t>(f.attr_int("/", "trials"));
   k.jk.A = f.attr_double("/", "A");
   k.jk.b_per_kWh_per_t = f.attr_double("/", "b");

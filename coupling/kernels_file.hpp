@@ -4,8 +4,10 @@
 //   /  attributes  format = "pulvis kernels 1", f_mat [kg/(J m)], x_w_min [J m/kg] (contract
 //      names), f_mat_se, x_w_min_se, f_mat_ci_low/high, x_w_min_ci_low/high (95 % profile
 //      likelihood), f_mat_x_w_min_correlation, neg_log_likelihood, x_w_min_at_bound (0/1),
-//      standard_errors_available (0/1: both SEs finite; absent in older files, then read as
-//      "both SEs finite"),
+//      standard_errors_available (0/1: both SEs finite and not separated; absent in older
+//      files, then read as "both SEs finite and not separated"), separated (0/1: the outcomes
+//      are separated in x W_m, f_Mat unbounded above; absent in older files, then 0),
+//      separation_unbroken_x_w, separation_broken_x_w [J m/kg] (NaN unless separated),
 //      A, b [t/kWh], A_se, b_se, jk_rmse, jk_points, resolution_factor, campaign_config (text),
 //      material (text), seeds (text), program_version (pulvis::version)
 //   /cells/   size_m, W_J_per_kg, n, broken, P_measured, P_ci_low, P_ci_high (Wilson 95 %),

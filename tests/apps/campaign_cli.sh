@@ -138,6 +138,23 @@ expect_fit_refused all_broke_speeds campaign.speeds_m_s \
 "$cb" campaign "$src/data/campaigns/ci_chain.toml" -o "$tmp/chain" --packing-cache "$tmp/packings" \
   --threads 2 --no-progress --no-plots >"$tmp/chain.out" 2>&1 || fail "chain campaign: $(cat "$tmp/chain.out")"
 [ -s "$tmp/chain/kernels.h5" ] || fail "chain campaign wrote no kernels.h5"
+# Separation, decided here from the cells of kernels_summary.csv (size_um, W_m, n, broken): with
+# the highest x W_m of an unbroken impact <= the lowest of a broken one, f_Mat is unbounded above
+# and the fit must say so (flag 0, the campaign's warning); otherwise not for that reason. With one
+# impact per cell ci_chain has no mixed cell, so this is separated whenever 2 J/kg stays whole.
+summary="$tmp/chain/kernels_summary.csv"
+sep=$(awk -F, '$1 ~ /^[0-9.eE+-]+$/ { xw = $1 * 1e-6 * $2
+    if ($4 - $5 > 0 && (u == "" || xw > u)) u = xw
+    if ($5 > 0 && (b == "" || xw < b)) b = xw }
+  END { print (u != "" && b != "" && u <= b * (1 + 1e-9)) ? 1 : 0 }' "$summary")
+if [ "$sep" -eq 1 ]; then
+  grep -q "^# standard_errors_available = 0 (.*f_Mat is unbounded above" "$summary" ||
+    fail "separated chain outcomes, but the summary does not say f_Mat is unbounded"
+  grep -q "warning: .*f_Mat is unbounded above" "$tmp/chain.out" ||
+    fail "separated chain outcomes, but no warning: $(cat "$tmp/chain.out")"
+else
+  ! grep -q "unbounded above" "$summary" || fail "chain outcomes not separated, summary says so"
+fi
 "$bin/mill_pbm" "$src/data/mills/vertical_spindle.toml" --kernels "$tmp/chain/kernels.h5" \
   --stressing "$src/data/campaigns/vertical_spindle_stressing.toml" --out "$tmp/chain_mill" \
   >"$tmp/chain_mill.out" 2>&1 || fail "mill_pbm --kernels: $(cat "$tmp/chain_mill.out")"

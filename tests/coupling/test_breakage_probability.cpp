@@ -93,6 +93,7 @@ TEST_CASE("The maximum-likelihood fit recovers f_Mat and x W_m,min; SE shrinks a
       CHECK(std::isfinite(fit.f_mat_se));
       CHECK(fit.x_w_min_se > 0);
       CHECK(fit.standard_errors_available);
+      CHECK_FALSE(fit.separated);
       CHECK(standard_errors_note(fit).empty());
       CHECK(fit.trials == static_cast<std::size_t>(18 * n));
       // The profile interval contains the estimate. With 160 trials per cell the likelihood is
@@ -174,6 +175,12 @@ TEST_CASE("An optimum on a kink of -ln L (threshold at an unbroken cell) still g
   CHECK(fit.standard_errors_available == finite);
   CHECK(standard_errors_note(fit).empty() == finite);
   if (!finite) CHECK_THAT(standard_errors_note(fit), Catch::Contains("profile-likelihood"));
+  // Two cells with some broken and some not, at different x W: not separated, so the reason is
+  // the kink's own, and f_Mat is bounded (checked with the intervals below).
+  CHECK_FALSE(fit.separated);
+  CHECK_FALSE(outcomes_separation(cells).separated);
+  if (!finite) CHECK_THAT(standard_errors_note(fit), Catch::Contains("kink of -ln L"));
+  if (!finite) CHECK_THAT(standard_errors_note(fit), !Catch::Contains("unbounded"));
   // Independent truth: brute force over a grid of (ln f, C). The fit is at least as good as
   // the best grid point (up to the grid's last digits) and lies near it.
   double best = 1e300, best_f = 0, best_C = 0;
@@ -206,4 +213,91 @@ TEST_CASE("An optimum on a kink of -ln L (threshold at an unbroken cell) still g
   CHECK(profile(fit.f_mat_ci_high) == Approx(1.92).margin(0.02));
   CHECK(fit.x_w_min_ci_low < fit.x_w_min_J_m_per_kg);
   CHECK(fit.x_w_min_ci_high > fit.x_w_min_J_m_per_kg);
+}
+
+
+namespace {
+// min over C in [0, c_max) of -ln L at f, by brute force on 20000 points: the profile of f.
+double brute_profile_f(const std::vector<ProbabilityCell>& cells, double f, double c_max) {
+  double m = 1e300;
+  for (int j = 0; j < 20000; ++j)
+    m = std::min(m, breakage_neg_log_likelihood(cells, f, c_max * j / 20000));
+  return m;
+}
+}  // namespace
+
+TEST_CASE("Separated outcomes: f_Mat unbounded above, no SEs, the reason says which energies") {
+  const double x = 1e-3;  // x W = 0.01, 0.03, 0.1, 0.3 J m/kg
+  SECTION("no cell with some broken and some not") {
+    const std::vector<ProbabilityCell> cells{
+        {x, 10, 1, 4, 0}, {x, 30, 1, 4, 0}, {x, 100, 1, 4, 4}, {x, 300, 1, 4, 4}};
+    // The data pattern: whole up to x W = 0.03, broken from 0.1.
+    const auto sep = outcomes_separation(cells);
+    CHECK(sep.separated);
+    CHECK(sep.unbroken_x_w == Approx(0.03).epsilon(1e-12));
+    CHECK(sep.broken_x_w == Approx(0.1).epsilon(1e-12));
+    // Independent truth that f is unbounded: with C between the two, -ln L = -4 ln(1 - e^-z) at
+    // each broken cell, z = f (x W - C) -> infinity, tends to 0 and is > 0 at any finite f; so
+    // no finite f is optimal.
+    const double C = 0.065;
+    CHECK(breakage_neg_log_likelihood(cells, 1e1, C) > breakage_neg_log_likelihood(cells, 1e2, C));
+    CHECK(breakage_neg_log_likelihood(cells, 1e4, C) < 1e-100);
+    const auto fit = fit_breakage_probability(cells);  // it still returns
+    CHECK(fit.separated);
+    CHECK_FALSE(fit.standard_errors_available);
+    CHECK(fit.separation_unbroken_x_w == Approx(0.03).epsilon(1e-12));
+    CHECK(fit.separation_broken_x_w == Approx(0.1).epsilon(1e-12));
+    CHECK(std::isinf(fit.f_mat_ci_high));
+    // The lower end is where the profile has risen by 1.92 above the infimum 0 (brute force over
+    // C, steps of 5e-6 J m/kg: the profile's value is good to far better than the margin).
+    REQUIRE(fit.f_mat_ci_low > 0);
+    CHECK(brute_profile_f(cells, fit.f_mat_ci_low, 0.1) == Approx(1.92).margin(0.02));
+    const std::string note = standard_errors_note(fit);
+    CHECK_THAT(note, Catch::Contains("f_Mat is unbounded above"));
+    CHECK_THAT(note, Catch::Contains("no cell has some broken and some not"));
+    CHECK_THAT(note, Catch::Contains("add energies with x*W_m between 0.03 and 0.1 J m/kg"));
+  }
+  SECTION("the only mixed cell sits at the step") {
+    // 2 of 4 broke at x W = 0.03, none below, all above: a step at 0.03 with P = 1/2 there
+    // (C = 0.03 - ln 2 / f, f -> infinity) reaches the binomial optimum of that cell alone,
+    // 4 ln 2, which no finite f attains (the broken cells above then have P < 1).
+    const std::vector<ProbabilityCell> cells{
+        {x, 10, 1, 4, 0}, {x, 30, 1, 4, 2}, {x, 100, 1, 4, 4}, {x, 300, 1, 4, 4}};
+    CHECK(outcomes_separation(cells).separated);
+    const double inf_nll = 4 * std::log(2.0);
+    auto along = [&](double f) {
+      return breakage_neg_log_likelihood(cells, f, 0.03 - std::log(2.0) / f);
+    };
+    CHECK(along(1e2) > along(1e3));
+    CHECK(along(1e5) == Approx(inf_nll).epsilon(1e-12));
+    const auto fit = fit_breakage_probability(cells);
+    CHECK(fit.separated);
+    CHECK_FALSE(fit.standard_errors_available);
+    CHECK(fit.neg_log_likelihood >= inf_nll - 1e-12);
+    CHECK(std::isinf(fit.f_mat_ci_high));
+    CHECK(brute_profile_f(cells, fit.f_mat_ci_low, 0.03) - inf_nll == Approx(1.92).margin(0.02));
+    CHECK_THAT(standard_errors_note(fit),
+               Catch::Contains("the only cells with some broken and some not sit at x*W_m = 0.03"));
+    CHECK_THAT(standard_errors_note(fit), Catch::Contains("just below and just above 0.03"));
+  }
+  SECTION("one mixed cell above a cell that all broke: not separated, SEs available") {
+    // 4/4 at x W = 0.03, 3/4 at 0.1, 4/4 at 0.3: unbroken at 0.1 > broken at 0.03, no step
+    // fits, and the mixed cell bounds f (its unbroken impacts cost f (x W - C) each).
+    const std::vector<ProbabilityCell> cells{{x, 30, 1, 4, 4}, {x, 100, 1, 4, 3}, {x, 300, 1, 4, 4}};
+    const auto sep = outcomes_separation(cells);
+    CHECK_FALSE(sep.separated);
+    CHECK(sep.unbroken_x_w == Approx(0.1).epsilon(1e-12));
+    CHECK(sep.broken_x_w == Approx(0.03).epsilon(1e-12));
+    const auto fit = fit_breakage_probability(cells);
+    CHECK_FALSE(fit.separated);
+    CHECK(fit.standard_errors_available);
+    CHECK(standard_errors_note(fit).empty());
+    CHECK(std::isfinite(fit.f_mat_se));
+    REQUIRE(std::isfinite(fit.f_mat_ci_high));
+    // Bounded: the profile rises by 1.92 at both ends of the f interval (brute force over C).
+    CHECK(brute_profile_f(cells, fit.f_mat_ci_high, 0.03) - fit.neg_log_likelihood ==
+          Approx(1.92).margin(0.02));
+    CHECK(brute_profile_f(cells, fit.f_mat_ci_low, 0.03) - fit.neg_log_likelihood ==
+          Approx(1.92).margin(0.02));
+  }
 }

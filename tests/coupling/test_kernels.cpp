@@ -345,6 +345,27 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   CHECK(summary_text(dir / "kink").find("\n# standard_errors_available = 0 (no standard errors") !=
         std::string::npos);
 
+  // Separated outcomes (ci_chain's pattern: whole at 2 J/kg, broken at 300 and 3000, 2.6 mm): the
+  // optimizer's SEs are finite but f_Mat is unbounded above, so the flag is 0, `separated` is 1
+  // and the reason and the infinite upper end survive the round trip.
+  Kernels sep = normal;
+  sep.probability = fit_breakage_probability(
+      {{2.6e-3, 2, 1, 1, 0}, {2.6e-3, 300, 1, 1, 1}, {2.6e-3, 3000, 1, 1, 1}});
+  REQUIRE(sep.probability.separated);
+  write_kernels(dir / "sep", sep);
+  const fs::path sep_h5 = dir / "sep" / "kernels.h5";
+  CHECK(se_flag_in(sep_h5) == 0);
+  CHECK(pulvis::H5File::open_read(sep_h5.string()).attr_int("/", "separated") == 1);
+  const auto sep_read = read_kernels(sep_h5).probability;
+  CHECK_FALSE(sep_read.standard_errors_available);
+  CHECK(sep_read.separated);
+  CHECK(std::isinf(sep_read.f_mat_ci_high));
+  CHECK(standard_errors_note(sep_read) == standard_errors_note(sep.probability));
+  CHECK(summary_text(dir / "sep").find("\n# standard_errors_available = 0 (no standard errors "
+                                       "for f_Mat and x*W_m,min: f_Mat is unbounded above") !=
+        std::string::npos);
+  CHECK_FALSE(read_kernels(normal_h5).probability.separated);
+
   // A file of an older writer, without the attribute: available iff the SEs are finite.
   set_se_flag(normal_h5, -1);
   set_se_flag(kink_h5, -1);
@@ -354,6 +375,9 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   // A flag that contradicts the SEs is a damaged file.
   set_se_flag(kink_h5, 1);
   CHECK_THROWS_WITH(read_kernels(kink_h5), Catch::Contains("standard_errors_available"));
+  // ... and so is a flag of 1 on separated outcomes, whose SEs are finite.
+  set_se_flag(sep_h5, 1);
+  CHECK_THROWS_WITH(read_kernels(sep_h5), Catch::Contains("separated = 1"));
   fs::remove_all(dir);
 }
 
