@@ -308,7 +308,10 @@ void write_kernels_summary(const fs::path& file, const Kernels& k) {
     if (!k.material.empty()) {
       std::istringstream m(k.material);
       std::string line;
-      if (std::getline(m, line)) out << "# material: " << line << '\n';
+      // Its first line, which may already be the "# material: SOURCE" comment of a material
+      // file (printed once, not as "# material: # material: ...").
+      if (std::getline(m, line))
+        out << (line.rfind("# material:", 0) == 0 ? line : "# material: " + line) << '\n';
     }
     out << "# P(x, W_m) = 1 - exp(-f_Mat x (W_m - x_w_min/x)) (MODEL.md 2): f_mat_kg_per_J_m = "
         << p.f_mat_kg_per_J_m << " (se " << p.f_mat_se << ", 95% " << p.f_mat_ci_low << " .. "

@@ -403,3 +403,18 @@ TEST_CASE("A case file round-trips exactly; a truncated one is an input error") 
   CHECK_THROWS_AS(read_case_file(case_path(dir, 13)), pulvis::InputError);
   fs::remove_all(dir);
 }
+
+// The summary's material line names the material once, whether the stored text starts with a
+// material file's own "# material: SOURCE" comment or directly with its table.
+TEST_CASE("kernels_summary.csv names the material once") {
+  const fs::path dir = fresh_dir("kernels_material_line");
+  Kernels k = build_kernels(synthetic_outcomes(77));
+  k.material = "# material: /some/where/material.toml\n[material]\nyoung_Pa = 1e9\n";
+  write_kernels(dir / "file", k);
+  const std::string from_file = summary_text(dir / "file");
+  CHECK(from_file.find("\n# material: /some/where/material.toml\n") != std::string::npos);
+  CHECK(from_file.find("# material: # material:") == std::string::npos);
+  k.material = "[material]\nyoung_Pa = 1e9\n";
+  write_kernels(dir / "table", k);
+  CHECK(summary_text(dir / "table").find("\n# material: [material]\n") != std::string::npos);
+}
