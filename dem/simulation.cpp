@@ -380,7 +380,8 @@ void Simulation::plan_chunks() {
     throw std::logic_error("Simulation: bonds and contacts must be sorted by first sphere");
   // Work of sphere i's records (those with i first): an intact bond with its moments costs
   // about twice a contact or a broken bond; prefix sums over i.
-  std::vector<std::uint64_t> work(n + 1, 0);
+  std::vector<std::uint64_t>& work = chunk_work_;  // kept: no allocation per rebuild
+  work.assign(n + 1, 0);
   for (const Bond& b : bonds_) work[std::size_t(b.i) + 1] += b.intact ? 2 : 1;
   for (const Contact& c : contacts_) work[std::size_t(c.i) + 1] += 1;
   std::partial_sum(work.begin(), work.end(), work.begin());

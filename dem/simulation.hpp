@@ -252,6 +252,7 @@ class Simulation {
   };
   std::vector<Chunk> chunks_;
   std::vector<Vec3> chunk_f_, chunk_t_;
+  std::vector<std::uint64_t> chunk_work_;  // plan_chunks: prefix sums of the work per sphere
   std::unique_ptr<Claim[]> claims_;
   std::size_t claims_size_ = 0;
   std::int64_t claim_stamp_ = 0;
