@@ -8,6 +8,7 @@
 #include "common/error.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/campaign_config.hpp"
+#include "tests/input_error_of.hpp"
 
 using namespace pulvis::coupling;
 
@@ -44,12 +45,7 @@ CampaignConfig read(const std::string& text) {
 
 // The InputError TEXT raises, none if it reads.
 std::optional<pulvis::InputError> input_error(const std::string& text) {
-  try {
-    read(text);
-  } catch (const pulvis::InputError& e) {
-    return e;
-  }
-  return std::nullopt;
+  return pulvis::test::input_error_of([&] { read(text); });
 }
 std::string input_error_key(const std::string& text) {
   const auto e = input_error(text);
@@ -136,12 +132,8 @@ TEST_CASE("campaign config: an energy beyond 1000 m/s is reported under the key 
     return config(s);
   };
   auto error_of = [](const std::string& text) -> std::string {
-    try {
-      read(text);
-    } catch (const pulvis::InputError& e) {
-      return e.key() + " | " + e.what();
-    }
-    return "(accepted)";
+    const auto e = input_error(text);
+    return e ? e->key() + " | " + e->what() : "(accepted)";
   };
   auto check_names = [&](const std::string& text, const std::string& key,
                          const std::string& value) {

@@ -17,6 +17,7 @@
 #include "dem/bed.hpp"
 #include "dem/bed_config.hpp"
 #include "tests/test_tmp.hpp"
+#include "tests/input_error_of.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -407,12 +408,8 @@ end_strain = 0.5
                     "bed.toml");
 }
 InputError bed_error(const TomlDoc& doc, const FidelityDefaults* preset = nullptr) {
-  try {
-    read_bed_config(doc, preset);
-  } catch (const InputError& e) {
-    return e;
-  }
-  return InputError("", "", "", "(accepted)");
+  return pulvis::test::input_error_of([&] { read_bed_config(doc, preset); })
+      .value_or(InputError("", "", "", "(accepted)"));
 }
 }  // namespace
 

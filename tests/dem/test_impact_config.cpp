@@ -8,6 +8,7 @@
 #include "common/toml_util.hpp"
 #include "dem/brazilian.hpp"
 #include "dem/scene_config.hpp"
+#include "tests/input_error_of.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -40,20 +41,14 @@ threads = 2
 )";
 
 std::string error_of(const std::string& text) {
-  try {
-    read_impact_scene(parse_toml(text, "scene.toml"));
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  const auto e =
+      pulvis::test::input_error_of([&] { read_impact_scene(parse_toml(text, "scene.toml")); });
+  return e ? e->what() : "";
 }
 std::string brazilian_error_of(const std::string& text) {
-  try {
-    read_brazilian_config(parse_toml(text, "coal.toml"));
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  const auto e =
+      pulvis::test::input_error_of([&] { read_brazilian_config(parse_toml(text, "coal.toml")); });
+  return e ? e->what() : "";
 }
 }  // namespace
 
@@ -197,12 +192,8 @@ ImpactSpec read_agglomerate(const std::string& lines, const FidelityDefaults* pr
                            preset, rec);
 }
 InputError agglomerate_error(const std::string& lines, const FidelityDefaults* preset = nullptr) {
-  try {
-    read_agglomerate(lines, preset);
-  } catch (const InputError& e) {
-    return e;
-  }
-  return InputError("", "", "", "(accepted)");
+  return pulvis::test::input_error_of([&] { read_agglomerate(lines, preset); })
+      .value_or(InputError("", "", "", "(accepted)"));
 }
 }  // namespace
 
@@ -285,16 +276,14 @@ namespace {
 // The message of a plane scene with IMPACT lines in [impact] and RUN lines in [run] ("-": no
 // [run] table), "(accepted)" if it reads.
 std::string impact_run_error(const std::string& impact, const std::string& run) {
-  try {
+  const auto e = pulvis::test::input_error_of([&] {
     read_impact_scene(parse_toml(kMaterial +
                                      "[agglomerate]\ndiameter_mm = 1.2\n[impact]\n"
                                      "target = \"plane\"\nspeed_m_s = 10\n" +
                                      impact + (run == "-" ? "" : "\n[run]\n" + run + "\n"),
                                  "scene.toml"));
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(accepted)";
+  });
+  return e ? e->what() : "(accepted)";
 }
 }  // namespace
 
