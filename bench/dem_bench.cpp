@@ -178,13 +178,15 @@ int main(int argc, char** argv) {
     for (std::size_t c = 0; c < fp.chunks.size(); ++c) {
       const auto& e = fp.chunks[c];
       if (e.interactions <= 0) continue;
-      std::printf("chunk %zu: %.3f s, %.1f ns/interaction (%.2f x median), runs %zu, stolen %zu\n",
-                  c, e.seconds, 1e9 * e.seconds / e.interactions,
-                  e.seconds / e.interactions / med, e.runs, e.stolen);
+      std::printf(
+          "chunk %zu: %.3f s, %.1f ns/interaction (%.2f x median), runs %zu, stolen %zu; "
+          "sphere block %.3f s\n",
+          c, e.seconds, 1e9 * e.seconds / e.interactions, e.seconds / e.interactions / med, e.runs,
+          e.stolen, e.block_seconds);
     }
     for (std::size_t t = 0; t < fp.threads.size(); ++t)
-      std::printf("thread %zu: chunks %.3f s, barrier %.3f s, sphere blocks %.3f s\n", t,
-                  fp.threads[t].chunks_s, fp.threads[t].barrier_s, fp.threads[t].blocks_s);
+      std::printf("thread %zu: chunks %.3f s, sphere blocks %.3f s, waiting for chunks %.3f s\n", t,
+                  fp.threads[t].chunks_s, fp.threads[t].blocks_s, fp.threads[t].wait_s);
   }
   return 0;
 }

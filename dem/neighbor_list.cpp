@@ -1,17 +1,16 @@
 #include "dem/neighbor_list.hpp"
 
-#include "dem/parallel_blocks.hpp"
-
 #include <omp.h>
 
 #include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
 #include <tuple>
+
+#include "dem/parallel_blocks.hpp"
 
 namespace pulvis::dem {
 namespace {
@@ -228,11 +227,14 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   }
   const Vec3 hint = translation_hint_;
   // Scalar reductions (not array sections): the loop stays in registers and vectorises.
-  double lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL, hz = -HUGE_VAL;
+  double lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL,
+         hz = -HUGE_VAL;
   const Vec3* xp = x.data();
   const Vec3* xb = x_build_.data();
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) \
-    reduction(max : d2max, hx, hy, hz) reduction(min : lx, ly, lz)
+    reduction(max                                                     \
+              : d2max, hx, hy, hz) reduction(min                      \
+                                             : lx, ly, lz)
   for (std::ptrdiff_t p = 0; p < n; ++p) {
     const double dx = xp[p][0] - xb[p][0], dy = xp[p][1] - xb[p][1], dz = xp[p][2] - xb[p][2];
     const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
@@ -244,9 +246,25 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
     hy = std::max(hy, dy);
     hz = std::max(hz, dz);
   }
-  const Vec3 c(0.5 * (lx + hx), 0.5 * (ly + hy), 0.5 * (lz + hz));
+  return open_needs_rebuild(x, threads, {d2max, Vec3(lx, ly, lz), Vec3(hx, hy, hz)});
+}
+
+bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, int threads,
+                                 const OpenFirstPass& first) {
+  if (x.size() != x_build_.size()) return true;
+  if (skin_m_ <= 0) return true;
+  return open_needs_rebuild(x, threads, first);
+}
+
+bool NeighborList::open_needs_rebuild(const std::vector<Vec3>& x, int threads,
+                                      const OpenFirstPass& first) {
+  const std::ptrdiff_t n = std::ptrdiff_t(x.size());
+  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  const double lim2 = 0.25 * skin_m_ * skin_m_;
+  const Vec3 c = 0.5 * (first.lo + first.hi);
   translation_hint_ = c;
-  if (d2max <= lim2) return false;
+  if (first.d2max <= lim2) return false;
+  auto delta = [&](std::ptrdiff_t p) -> Vec3 { return x[p] - x_build_[p]; };
   double e2max = 0;
 #pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : e2max)
   for (std::ptrdiff_t p = 0; p < n; ++p) e2max = std::max(e2max, (delta(p) - c).squaredNorm());

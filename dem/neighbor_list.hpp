@@ -56,6 +56,18 @@ class NeighborList {
   /// Remembers the centre of the displacements' bounding box as the translation to try first at
   /// the next check (open scenes), so it is not const; the answer does not depend on the hint.
   bool needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell* cell, int threads = 1);
+
+  /// The first pass of needs_rebuild in an open scene, which whoever moves the spheres can
+  /// compute on the way (Simulation does, in its integration): over all spheres p, the largest
+  /// |x_p - x_build_p - translation_hint()|² and the bounding box [lo, hi] of x_p - x_build_p.
+  struct OpenFirstPass {
+    double d2max = 0;
+    Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  };
+  /// needs_rebuild with that pass supplied for these x (open scenes; same answer, same hint).
+  bool needs_rebuild(const std::vector<Vec3>& x, int threads, const OpenFirstPass& first);
+  const std::vector<Vec3>& x_build() const { return x_build_; }
+  const Vec3& translation_hint() const { return translation_hint_; }
   std::size_t builds() const { return builds_; }
 
   /// Everything build() records, for exact checkpoints (dem/checkpoint.cpp).
@@ -69,8 +81,8 @@ class NeighborList {
     Vec3 translation_hint = Vec3::Zero();
   };
   State state() const {
-    return {skin_m_,       pairs_,  x_build_,         H_build_, H_build_inv_,
-            max_cutoff_m_, builds_, translation_hint_};
+    return {skin_m_,      pairs_,        x_build_, H_build_,
+            H_build_inv_, max_cutoff_m_, builds_,  translation_hint_};
   }
   void restore(State s) {
     skin_m_ = s.skin_m;
@@ -88,6 +100,8 @@ class NeighborList {
   /// Open scenes: the centroid and inverse second moment of x_build for the affine fit of the
   /// displacements in needs_rebuild (none when the centres are coplanar or fewer than 4).
   void derive_affine_fit();
+  /// needs_rebuild of an open scene after its first pass (see needs_rebuild in the .cpp).
+  bool open_needs_rebuild(const std::vector<Vec3>& x, int threads, const OpenFirstPass& first);
 
   double skin_m_;
   std::vector<NeighborPair> pairs_;

@@ -1,23 +1,23 @@
 #include "dem/simulation.hpp"
 
-#include "dem/parallel_blocks.hpp"
-
 #include <omp.h>
 
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 #include <type_traits>
 
 #include "dem/bond_law.hpp"
 #include "dem/contact_law.hpp"
+#include "dem/parallel_blocks.hpp"
 #include "dem/stability_limit.hpp"
 
 namespace pulvis::dem {
@@ -127,8 +127,7 @@ std::size_t Simulation::create_bonds() {
   if (cell_) wrap_positions();
   // d <= γ·(R_i + R_j): a relative tolerance of 1e-12 keeps exactly touching lattice pairs.
   const double gamma = mat_.interaction_ratio * (1.0 + 1e-12);
-  const auto pairs =
-      find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0, threads_);
+  const auto pairs = find_pairs(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, gamma, 0.0, threads_);
   const double E = mat_.young_Pa;
   bonds_.reserve(pairs.size());
   for (const auto& pr : pairs) {
@@ -280,7 +279,8 @@ void Simulation::rebuild_neighbors() {
   }
   const auto t0 = std::chrono::steady_clock::now();
   nlist_.build(p_.x, p_.radius, cell_ ? &*cell_ : nullptr, threads_);
-  phase_.rebuild_search += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  phase_.rebuild_search +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
   // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
@@ -323,7 +323,8 @@ void Simulation::rebuild_neighbors() {
   auto make_contacts = [&](std::size_t lo, std::size_t hi, std::vector<Contact>& dst) {
     if (lo >= hi) return;
     const Key first = key_of(pairs[lo].i, pairs[lo].j, pairs[lo].k);
-    std::size_t ib = std::size_t(std::lower_bound(bonded.begin(), bonded.end(), first) - bonded.begin());
+    std::size_t ib =
+        std::size_t(std::lower_bound(bonded.begin(), bonded.end(), first) - bonded.begin());
     std::size_t ih = std::size_t(
         std::lower_bound(hist.begin(), hist.end(), Hist{first, Vec3::Zero(), 0, 0}, hist_less) -
         hist.begin());
@@ -397,9 +398,10 @@ void Simulation::plan_chunks() {
       // Sphere block [s0, s1): where the work's prefix sum reaches W·(c+1)/K.
       const std::uint64_t target = work[n] * std::uint64_t(c + 1) / std::uint64_t(K);
       const std::int32_t s1 =
-          c + 1 == K ? std::int32_t(n)
-                     : std::max(s0, std::int32_t(std::lower_bound(work.begin(), work.end(), target) -
-                                                 work.begin()));
+          c + 1 == K
+              ? std::int32_t(n)
+              : std::max(s0, std::int32_t(std::lower_bound(work.begin(), work.end(), target) -
+                                          work.begin()));
       std::int32_t hi = s1;
       ch.b0 = b;
       while (b < bonds_.size() && bonds_[b].i < s1) hi = std::max(hi, bonds_[b++].j + 1);
@@ -414,6 +416,17 @@ void Simulation::plan_chunks() {
       total += std::size_t(ch.hi - ch.s1);  // the spill: j beyond the block
       s0 = s1;
     }
+    // Block c needs every chunk whose records touch it: c and the earlier ones whose spills
+    // reach s0 (hi is not monotone in c, so the first such chunk is searched).
+    for (int c = 0; c < K; ++c) {
+      Chunk& ch = chunks_[std::size_t(c)];
+      ch.dep_lo = c;
+      for (int d = 0; d < c; ++d)
+        if (chunks_[std::size_t(d)].hi > ch.s0) {
+          ch.dep_lo = d;
+          break;
+        }
+    }
     if (K <= nt || total <= 3 * n) break;
     K = std::max(nt, K / 2);
   }
@@ -425,7 +438,7 @@ void Simulation::plan_chunks() {
     claims_ = std::make_unique<Claim[]>(std::size_t(K));
     claims_size_ = std::size_t(K);
   }
-  partial_.assign(std::size_t(K), std::array<double, 8>{});
+  partial_.assign(std::size_t(K), std::array<double, 16>{});
   plane_partial_.assign(planes_.size(), std::vector<std::array<double, 8>>(std::size_t(K)));
   chunks_valid_ = true;
 }
@@ -433,7 +446,7 @@ void Simulation::plan_chunks() {
 template <class Fn>
 void Simulation::for_each_claimed(int tid, int nt, int K, std::int64_t stamp, Fn&& fn) {
   // exchange is atomic, so each chunk runs once; the data a chunk writes is published to the
-  // other threads by the barrier that follows the sharing-out.
+  // other threads by its done stamp (compute_forces).
   auto claim = [&](int c) {
     return claims_[std::size_t(c)].stamp.exchange(stamp, std::memory_order_relaxed) != stamp;
   };
@@ -494,8 +507,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     // (`apart`, true: skip) and kernel (`act`: force on j and pure moment on j), and the
     // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
     // lies along n (no arm torque) and it has no moment.
-    auto sweep = [&](auto* recs, std::ptrdiff_t q0, std::ptrdiff_t q1, auto with_torque,
-                     auto spill, auto&& apart, auto&& act) {
+    auto sweep = [&](auto* recs, std::ptrdiff_t q0, std::ptrdiff_t q1, auto with_torque, auto spill,
+                     auto&& apart, auto&& act) {
       constexpr bool WithTorque = decltype(with_torque)::value;
       constexpr bool Spill = decltype(spill)::value;  // false: every j < s1
       for (std::ptrdiff_t q = q0; q < q1; ++q) {
@@ -602,7 +615,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       }
       after(tid, c, s0, s1);
     };
-    const std::int64_t stamp_forces = ++claim_stamp_, stamp_spheres = ++claim_stamp_;
+    const std::int64_t stamp = ++claim_stamp_;
     const bool prof = profile_on_;
     if (prof) {
       profile_.chunks.resize(std::max(profile_.chunks.size(), std::size_t(K)));
@@ -612,34 +625,75 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     const auto secs = [](Clock::time_point a, Clock::time_point b) {
       return std::chrono::duration<double>(b - a).count();
     };
+    const auto done = [&](int d) {
+      return claims_[std::size_t(d)].done.load(std::memory_order_acquire) == stamp;
+    };
+    const auto claim_block = [&](int b) {
+      return claims_[std::size_t(b)].block.exchange(stamp, std::memory_order_relaxed) != stamp;
+    };
 #pragma omp parallel num_threads(nt)
     {
       const int tid = omp_get_thread_num();
-      if (!prof) {
-        for_each_claimed(tid, nt, K, stamp_forces, run_chunk);
-#pragma omp barrier
-        for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
-      } else {
-        // Each chunk's entry is written by the one thread that ran it in this step.
-        const auto t0 = Clock::now();
-        for_each_claimed(tid, nt, K, stamp_forces, [&](int c) {
-          const auto a = Clock::now();
-          run_chunk(c);
-          auto& e = profile_.chunks[std::size_t(c)];
-          e.seconds += secs(a, Clock::now());
+      double chunk_s = 0, block_s = 0, wait_s = 0;  // profile only
+      const auto block = [&](int b) {
+        const auto a = prof ? Clock::now() : Clock::time_point{};
+        finish_block(tid, b);
+        if (prof) {
+          const double t = secs(a, Clock::now());
+          block_s += t;
+          auto& e = profile_.chunks[std::size_t(b)];  // one thread per block and step
+          e.block_seconds += t;
+          ++e.block_runs;
+        }
+      };
+      for_each_claimed(tid, nt, K, stamp, [&](int c) {
+        const auto a = prof ? Clock::now() : Clock::time_point{};
+        run_chunk(c);
+        if (prof) {
+          const double t = secs(a, Clock::now());
+          chunk_s += t;
+          auto& e = profile_.chunks[std::size_t(c)];  // written by the one thread that ran it
+          e.seconds += t;
           const Chunk& ch = chunks_[std::size_t(c)];
           e.interactions += double(ch.b1 - ch.b0 + ch.c1 - ch.c0);
           ++e.runs;
           e.stolen += c < K * tid / nt || c >= K * (tid + 1) / nt;
-        });
-        const auto t1 = Clock::now();
-#pragma omp barrier
-        const auto t2 = Clock::now();
-        for_each_claimed(tid, nt, K, stamp_spheres, [&](int c) { finish_block(tid, c); });
+        }
+        claims_[std::size_t(c)].done.store(stamp, std::memory_order_release);
+        // The blocks this chunk was the last one missing for (its own, and those its spill
+        // reaches), with their spheres in this thread's cache.
+        for (int b = c; b < K && chunks_[std::size_t(b)].dep_lo <= c; ++b) {
+          bool ready = true;
+          for (int d = chunks_[std::size_t(b)].dep_lo; d <= b && ready; ++d) ready = done(d);
+          if (ready && claim_block(b)) block(b);
+        }
+      });
+      // Every chunk is claimed now, so every chunk a block waits for is being run. Blocks that
+      // two threads found ready at once, or that were not ready, are taken here: this thread's
+      // own run first, then the others'.
+      for (int q = 0; q < K; ++q) {
+        const int b = (K * tid / nt + q) % K;
+        if (claims_[std::size_t(b)].block.load(std::memory_order_relaxed) == stamp) continue;
+        const auto a = prof ? Clock::now() : Clock::time_point{};
+        for (int d = chunks_[std::size_t(b)].dep_lo; d <= b; ++d)
+          for (int spin = 0; !done(d); ++spin) {
+            // Spin briefly, then yield in case the thread running it is not (threads > cores).
+            if (spin < 4096) {
+#if defined(__x86_64__) || defined(__i386__)
+              __builtin_ia32_pause();
+#endif
+            } else {
+              std::this_thread::yield();
+            }
+          }
+        if (prof) wait_s += secs(a, Clock::now());
+        if (claim_block(b)) block(b);
+      }
+      if (prof) {
         auto& th = profile_.threads[std::size_t(tid)];
-        th.chunks_s += secs(t0, t1);
-        th.barrier_s += secs(t1, t2);
-        th.blocks_s += secs(t2, Clock::now());
+        th.chunks_s += chunk_s;
+        th.blocks_s += block_s;
+        th.wait_s += wait_s;
       }
     }
   }
@@ -715,8 +769,8 @@ void Simulation::planes_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const double dt = dt_run_, tphi = tan_phi();
   for (std::size_t k = 0; k < planes_.size(); ++k) {
     auto call = [&](auto fn) {
-      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt, s0,
-         s1, plane_partial_[k][std::size_t(slot)]);
+      fn(p_, planes_[k], plane_shear_[k], plane_fn_[k], plane_fv_[k], mat_, beta_, tphi, dt, s0, s1,
+         plane_partial_[k][std::size_t(slot)]);
     };
     if (fr && vis)
       call(plane_contacts<true, true>);
@@ -750,12 +804,30 @@ void Simulation::finish_planes() {
 
 // ---------------------------------------------------------------- integration (MODEL §1.6)
 
-template <bool Cundall, bool Deform>
+template <bool Cundall, bool Deform, bool Track>
 void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
   const double dt = dt_run_;
   const double lambda = damping_;
   const Mat3 L = cell_ ? cell_->velocity_gradient() : Mat3::Zero();
   double kin = 0, damp = 0, fixed_w = 0;
+  // The skin check's first pass (NeighborList::needs_rebuild, open scenes), the same arithmetic.
+  const Vec3* const xb = Track ? nlist_.x_build().data() : nullptr;
+  const Vec3 hint = Track ? nlist_.translation_hint() : Vec3::Zero();
+  double d2max = 0, lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL,
+         hz = -HUGE_VAL;
+  auto track = [&](std::ptrdiff_t p, const Vec3& x) {
+    if constexpr (Track) {
+      const double dx = x[0] - xb[p][0], dy = x[1] - xb[p][1], dz = x[2] - xb[p][2];
+      const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
+      d2max = std::max(d2max, ex * ex + ey * ey + ez * ez);
+      lx = std::min(lx, dx);
+      ly = std::min(ly, dy);
+      lz = std::min(lz, dz);
+      hx = std::max(hx, dx);
+      hy = std::max(hy, dy);
+      hz = std::max(hz, dz);
+    }
+  };
   for (std::ptrdiff_t p = s0; p < s1; ++p) {
     Vec3& x = p_.x[p];
     Vec3& v = p_.v[p];
@@ -765,6 +837,7 @@ void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)
       fixed_w -= p_.f[p].dot(v) * dt + p_.t[p].dot(w) * dt;
       kin += 0.5 * (m * v.squaredNorm() + I * w.squaredNorm());
       x += v * dt;
+      track(p, x);
       continue;
     }
     Vec3 f = p_.f[p], t = p_.t[p];
@@ -791,18 +864,24 @@ void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)
       w = wn;
     }
     x += v * dt;
+    track(p, x);
   }
-  partial_[std::size_t(slot)] = {kin, damp, fixed_w, 0, 0, 0, 0, 0};
+  partial_[std::size_t(slot)] = {kin, damp, fixed_w, d2max, lx, ly, lz, hx, hy, hz};
 }
 
 void Simulation::finish_integrate() {
   const double dt = dt_run_;
   double kin = 0, damp = 0, fixed_w = 0;
+  NeighborList::OpenFirstPass pass{0, Vec3::Constant(HUGE_VAL), Vec3::Constant(-HUGE_VAL)};
   for (const auto& a : partial_) {
     kin += a[0];
     damp += a[1];
     fixed_w += a[2];
+    pass.d2max = std::max(pass.d2max, a[3]);
+    pass.lo = pass.lo.cwiseMin(Vec3(a[4], a[5], a[6]));
+    pass.hi = pass.hi.cwiseMax(Vec3(a[7], a[8], a[9]));
   }
+  skin_pass_ = pass;  // meaningful when the blocks tracked (see step)
   book_.kinetic = kin;
   book_.damping_dissipated += damp;
   book_.work_by_fixed += fixed_w;
@@ -837,8 +916,7 @@ void Simulation::prepare_first_step() {
 }
 
 void Simulation::step() {
-  if (steps_ == 0 || dt_dirty_ || p_.size() != n_at_build_ ||
-      prepared_threads_ != threads_)
+  if (steps_ == 0 || dt_dirty_ || p_.size() != n_at_build_ || prepared_threads_ != threads_)
     prepare_first_step();
   const PeriodicCell* cell = cell_ ? &*cell_ : nullptr;
   using Clock = std::chrono::steady_clock;
@@ -847,7 +925,11 @@ void Simulation::step() {
     into += std::chrono::duration<double>(now - last).count();
     last = now;
   };
-  const bool rebuild = need_rebuild_ || nlist_.needs_rebuild(p_.x, cell, threads_);
+  // Open scenes: the first pass of the check was done by the last step's integration, unless
+  // something may have moved the spheres since.
+  const bool rebuild =
+      need_rebuild_ || (skin_pass_valid_ ? nlist_.needs_rebuild(p_.x, threads_, skin_pass_)
+                                         : nlist_.needs_rebuild(p_.x, cell, threads_));
   lap(phase_.skin_check);
   if (rebuild) {
     rebuild_neighbors();
@@ -860,17 +942,23 @@ void Simulation::step() {
                   (ft.cell_deformation ? 1 : 0);
   // Planes and integration run per sphere block inside the force region (compute_forces).
   const bool cundall = damping_ > 0;
+  const bool track = !cell_;
   double planes_s = 0, integrate_s = 0;  // thread 0's share, for phase_seconds
   const SphereBlockFn after = [&](int tid, int slot, std::ptrdiff_t s0, std::ptrdiff_t s1) {
     const auto t0 = Clock::now();
     if (ft.planes) planes_block(slot, s0, s1);
     const auto t1 = Clock::now();
+    // The fluctuating velocity only matters to damping; open scenes track the skin check.
     if (cundall && ft.cell_deformation)
-      integrate_block<true, true>(slot, s0, s1);
+      integrate_block<true, true, false>(slot, s0, s1);
+    else if (cundall && track)
+      integrate_block<true, false, true>(slot, s0, s1);
     else if (cundall)
-      integrate_block<true, false>(slot, s0, s1);
+      integrate_block<true, false, false>(slot, s0, s1);
+    else if (track)
+      integrate_block<false, false, true>(slot, s0, s1);
     else
-      integrate_block<false, false>(slot, s0, s1);  // the fluctuating velocity only matters to damping
+      integrate_block<false, false, false>(slot, s0, s1);
     if (tid == 0) {
       planes_s += std::chrono::duration<double>(t1 - t0).count();
       integrate_s += std::chrono::duration<double>(Clock::now() - t1).count();
@@ -901,6 +989,7 @@ void Simulation::step() {
   }
   if (ft.planes) finish_planes();
   finish_integrate();
+  skin_pass_valid_ = track;
   lap(phase_.forces);
   phase_.forces -= planes_s + integrate_s;
   phase_.planes += planes_s;

@@ -66,7 +66,14 @@ class Simulation {
              std::optional<PeriodicCell> cell = std::nullopt);
 
   // ---- state ----
-  Particles& particles() { return p_; }
+  /// Mutable access drops the skin-check pass the last step computed on the way (the spheres
+  /// may move through it), so positions changed between steps are seen by the next step.
+  /// Take the reference again after each step() to move spheres: one taken before step()
+  /// and written after it bypasses this.
+  Particles& particles() {
+    skin_pass_valid_ = false;
+    return p_;
+  }
   const Particles& particles() const { return p_; }
   const Material& material() const { return mat_; }
   const BondOptions& bond_options() const { return bopt_; }
@@ -154,9 +161,13 @@ class Simulation {
     struct ChunkTimes {
       double seconds = 0, interactions = 0;
       std::size_t runs = 0, stolen = 0;
+      double block_seconds = 0;  ///< its sphere block: spill sums, planes, integration
+      std::size_t block_runs = 0;
     };
     struct ThreadTimes {
-      double chunks_s = 0, barrier_s = 0, blocks_s = 0;
+      double chunks_s = 0;  ///< running chunks
+      double blocks_s = 0;  ///< finishing sphere blocks
+      double wait_s = 0;    ///< waiting for another thread's chunk that a block needs
     };
     std::vector<ChunkTimes> chunks;
     std::vector<ThreadTimes> threads;
@@ -182,7 +193,9 @@ class Simulation {
       std::function<void(int tid, int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)>;
   template <bool Moments, bool Friction, bool Viscous, bool Deform>
   void compute_forces(const SphereBlockFn& after);
-  template <bool Cundall, bool Deform>
+  /// Track: also the neighbour list's first skin-check pass over the moved spheres (open
+  /// scenes; partial_[slot][3..9], combined by finish_integrate into skin_pass_).
+  template <bool Cundall, bool Deform, bool Track>
   void integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1);
   void finish_integrate();  ///< energy sums in block order, planes and cell move
   void plan_chunks();       ///< chunks_ and their buffer segments for the current lists
@@ -233,22 +246,29 @@ class Simulation {
   // first sphere i lies in block c (both lists are sorted by i, and j > i). A chunk zeroes and
   // sums the forces of its own block in place (no other chunk writes there) and those on j >= s1
   // into its spill segment of chunk_f_/chunk_t_, over [s1, hi). Threads claim chunks
-  // (for_each_claimed), so a faster core takes more of them; after a barrier each block adds the
-  // spills of the earlier chunks that reach it, in chunk order, then runs what only needs a
-  // sphere's own force (planes, integration). The result does not depend on which thread ran
+  // (for_each_claimed), so a faster core takes more of them. Block c is finished as soon as the
+  // chunks that touch it are done (chunks dep_lo..c: its own, and the earlier ones whose spills
+  // reach it, which also read its positions), usually by the thread that has just run chunk c,
+  // with its spheres still in cache, and with no barrier: it adds those chunks' spills in chunk
+  // order, then runs what only needs a sphere's own force (planes, integration). Blocks that were
+  // not ready when a thread ran out of chunks are finished, waiting for their chunks, at the
+  // end. The result does not depend on which thread ran
   // which chunk (bit-identical for a given K). In a spatial order (spatially_ordered) a spill
   // reaches about one slab ahead; a plan whose spills add up to more than 3·n spheres (periodic
   // images join distant indices) uses fewer chunks.
   struct Chunk {
-    std::int32_t s0 = 0, s1 = 0;  // its sphere block: the records' first spheres i
-    std::int32_t hi = 0;          // past the records' last j (>= s1): spill [s1, hi)
+    std::int32_t s0 = 0, s1 = 0;                 // its sphere block: the records' first spheres i
+    std::int32_t hi = 0;                         // past the records' last j (>= s1): spill [s1, hi)
     std::size_t b0 = 0, b1 = 0, c0 = 0, c1 = 0;  // its bonds and contacts
-    std::size_t off = 0;          // spill start in chunk_f_, chunk_t_
+    std::size_t off = 0;                         // spill start in chunk_f_, chunk_t_
+    int dep_lo = 0;                              // block [s0, s1) needs chunks dep_lo..this one
     double friction_J = 0, viscous_J = 0, released_J = 0, cell_J = 0;
     std::vector<BrokenBond> events;
   };
   struct alignas(64) Claim {
-    std::atomic<std::int64_t> stamp{-1};
+    std::atomic<std::int64_t> stamp{-1};  // the chunk claimed in the force region of this stamp
+    std::atomic<std::int64_t> done{-1};   // its forces complete (release: its sums are visible)
+    std::atomic<std::int64_t> block{-1};  // its sphere block claimed
   };
   std::vector<Chunk> chunks_;
   std::vector<Vec3> chunk_f_, chunk_t_;
@@ -257,8 +277,12 @@ class Simulation {
   std::size_t claims_size_ = 0;
   std::int64_t claim_stamp_ = 0;
   int chunks_per_thread_ = 4;
-  bool chunks_valid_ = false;  // false whenever the bond or contact list changes
-  std::vector<std::array<double, 8>> partial_;  // per sphere block: sums of the particle loops
+  bool chunks_valid_ = false;                    // false whenever the bond or contact list changes
+  std::vector<std::array<double, 16>> partial_;  // per sphere block: sums of the particle loops
+  // Open scenes: the skin check's first pass over the positions the last step left, computed
+  // in its integration; valid until anything else may have moved a sphere.
+  NeighborList::OpenFirstPass skin_pass_;
+  bool skin_pass_valid_ = false;
   EnergyBook book_;
   bool book_started_ = false;
   PhaseSeconds phase_;

@@ -303,10 +303,12 @@ TEST_CASE("forces depend on the chunk count, not on which thread ran which chunk
   CHECK(std::memcmp(xa.data(), d.particles().x.data(), xa.size() * sizeof(Vec3)) != 0);
 }
 
-// The claiming protocol runs every chunk exactly once per step, whichever thread gets it: with
-// the force profile on, each chunk's run count equals the step count, and the interactions the
+// The claiming protocol runs every chunk and finishes every sphere block exactly once per step,
+// whichever thread gets it: with the force profile on, each chunk's run counts equal the step
+// count, and the interactions the
 // chunks processed in one step add up to the bonds and contacts of that step.
-TEST_CASE("every force chunk runs exactly once per step", "[dem][reproducibility]") {
+TEST_CASE("every force chunk and sphere block runs exactly once per step",
+          "[dem][reproducibility]") {
   Simulation s = impact_scene(8.0, 0.7, 3);  // 3 threads on 2 cores: claiming varies
   s.set_force_profile(true);
   // The lists a step's forces used are the ones it leaves (a rebuild comes before the forces).
@@ -320,6 +322,7 @@ TEST_CASE("every force chunk runs exactly once per step", "[dem][reproducibility
   double interactions = 0;
   for (const auto& c : fp.chunks) {
     CHECK(c.runs == 2);
+    CHECK(c.block_runs == 2);  // each sphere block finished once: integrated once per step
     interactions += c.interactions;
   }
   CHECK(fp.threads.size() == 3);

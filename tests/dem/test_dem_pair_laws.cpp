@@ -247,3 +247,20 @@ TEST_CASE("rotate_into_tangent_plane keeps the magnitude and matches the exact r
   }
   CHECK(checked == 450);
 }
+
+TEST_CASE("a sphere moved between steps is seen by the next step's neighbour check",
+          "[dem][neighbor]") {
+  // Open scene, spheres at rest and 4 R apart: no pair in the list (skin 0.4 R). The steps'
+  // integration computes the skin check's first pass on the way; moving sphere 1 into contact
+  // through particles() must not be missed: the next step rebuilds and the pair repels.
+  Simulation sim(pair_at(4 * kR), test_material());
+  sim.set_dt_safety(0.1);
+  sim.run(3);
+  REQUIRE(sim.contact_count() == 0);
+  const std::size_t builds = sim.neighbor_rebuilds();
+  sim.particles().x[1] = Vec3(1.9 * kR, 0, 0);  // overlap 0.1 R
+  sim.step();
+  CHECK(sim.neighbor_rebuilds() == builds + 1);
+  CHECK(sim.contact_count() == 1);
+  CHECK(sim.particles().f[1].x() > 0);  // pushed away from sphere 0
+}

@@ -1,7 +1,8 @@
 // Neighbour search (dem/neighbor_list.hpp) against an all-pairs brute force, serial and with the
 // threaded scan: the list must be the same set in the same (i, j, k) order for any thread count.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
 #include <random>
 #include <tuple>
 #include <vector>
@@ -43,8 +44,7 @@ std::vector<PairKey> brute_force(const std::vector<Vec3>& x, const std::vector<d
 
 }  // namespace
 
-TEST_CASE("find_pairs: the same pairs as a brute force, for 1 and 2 threads",
-          "[dem][neighbors]") {
+TEST_CASE("find_pairs: the same pairs as a brute force, for 1 and 2 threads", "[dem][neighbors]") {
   // 3000 spheres (enough that the threaded scan really splits them: it needs > 1024 per
   // thread) with radii 40-60 µm placed at random (overlaps allowed) at a solid fraction of ~0.4,
   // open and in a sheared cell.
@@ -96,8 +96,9 @@ TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under af
   // Random part: a walk with random velocities, new ones at each rebuild.
   std::vector<Vec3> v(x.size()), w(x.size(), Vec3::Zero());
   for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
-  NeighborList nl(skin);
+  NeighborList nl(skin), nl_fp(skin);
   nl.build(x, r, nullptr);
+  nl_fp.build(x, r, nullptr);
   int skipped = 0, rebuilt = 0;
   for (int step = 1; step <= 400; ++step) {
     const double t = 1e-3 * step;
@@ -110,9 +111,25 @@ TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under af
       w[p] += 1e-3 * v[p];
       y[p] = s * (Q * x[p]) + Vec3(50 * R * t, 0, 0) + w[p];
     }
-    if (nl.needs_rebuild(y, nullptr)) {
+    // The first pass supplied by the caller (as Simulation's integration does), computed here
+    // from its definition: the same answer as the list's own pass, and the same hint after.
+    NeighborList::OpenFirstPass fp;
+    fp.lo = Vec3::Constant(HUGE_VAL);
+    fp.hi = Vec3::Constant(-HUGE_VAL);
+    for (std::size_t p = 0; p < y.size(); ++p) {
+      const Vec3 d = y[p] - nl_fp.x_build()[p];
+      fp.d2max = std::max(fp.d2max, (d - nl_fp.translation_hint()).squaredNorm());
+      fp.lo = fp.lo.cwiseMin(d);
+      fp.hi = fp.hi.cwiseMax(d);
+    }
+    const bool with_fp = nl_fp.needs_rebuild(y, 1, fp);
+    const bool own = nl.needs_rebuild(y, nullptr);
+    REQUIRE(with_fp == own);
+    REQUIRE(nl_fp.translation_hint() == nl.translation_hint());
+    if (own) {
       ++rebuilt;
       nl.build(y, r, nullptr);
+      nl_fp.build(y, r, nullptr);
       for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
       continue;
     }
