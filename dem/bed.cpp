@@ -148,7 +148,7 @@ void validate(const BedSpec& s, const std::string& src) {
   req(s.confine_max_strain > 0, "loading.confine_max_strain", s.confine_max_strain, "> 0");
   req(s.prep_strain_rate_1_s >= 0, "bed.prep_strain_rate_1_s", s.prep_strain_rate_1_s, ">= 0");
   req(s.damping >= 0 && s.damping < 1, "run.damping", s.damping, "in [0, 1)");
-  req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
+  req(dt_safety_in_range(s.dt_safety), "run.dt_safety", s.dt_safety, "in (0, 1]");
   req(s.threads >= 1, "run.threads", s.threads, ">= 1");
   req(s.servo_every >= 1, "run.servo_every", s.servo_every, ">= 1");
   req(s.samples >= 2, "run.samples", s.samples, ">= 2");

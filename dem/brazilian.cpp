@@ -61,7 +61,7 @@ void validate_spec(const BrazilianSpec& s) {
       "a disc at least two spheres thick (" + format_number(4e3 * s.sphere_radius_m, 6) + " mm)");
   req(s.platen_speed_m_s > 0, "brazilian.platen_speed_m_s", s.platen_speed_m_s, "> 0");
   req(s.platen_young_Pa > 0, "brazilian.platen_young_Pa", s.platen_young_Pa, "> 0");
-  req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
+  req(dt_safety_in_range(s.dt_safety), "run.dt_safety", s.dt_safety, "in (0, 1]");
   req(s.threads >= 1, "run.threads", s.threads, ">= 1");
   req(s.damping >= 0 && s.damping < 1, "run.damping", s.damping, "in [0, 1)");
   req(s.stop_force_fraction > 0 && s.stop_force_fraction < 1, "brazilian.stop_force_fraction",

@@ -40,7 +40,7 @@ void validate_spec(const ImpactSpec& s) {
   };
   req(s.speed_m_s > 0 && std::isfinite(s.speed_m_s), "impact.speed_m_s", s.speed_m_s, "> 0");
   req(s.target_young_Pa > 0, "impact.target_young_Pa", s.target_young_Pa, "> 0");
-  req(s.dt_safety > 0 && s.dt_safety <= 1, "run.dt_safety", s.dt_safety, "in (0, 1]");
+  req(dt_safety_in_range(s.dt_safety), "run.dt_safety", s.dt_safety, "in (0, 1]");
   req(s.end_time_s > 0, "run.end_time_s", s.end_time_s, "> 0");
   req(s.threads >= 1, "run.threads", s.threads, ">= 1");
   req(s.damping >= 0 && s.damping < 1, "run.damping", s.damping, "in [0, 1)");

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "dem/time_step.hpp"
 
 namespace pulvis::dem {
 namespace {
@@ -25,11 +26,10 @@ int read_threads(const TomlTable& t, const std::string& key) {
   return static_cast<int>(n);
 }
 
-// [run] dt_safety, else FALLBACK: MODEL §1.6, Δt = f_s·Δt_P; above 1 the step exceeds the
-// P-wave step and the leapfrog of a dense bonded packing is unstable.
+// [run] dt_safety, else FALLBACK: MODEL §1.6, Δt = f_s·Δt_P (dt_safety_in_range).
 double read_dt_safety(const TomlTable& run, double fallback) {
   const double f = run.get_double_or("dt_safety", fallback);
-  if (!(f > 0 && f <= 1))
+  if (!dt_safety_in_range(f))
     run.fail("dt_safety", format_number(f),
              "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
   return f;

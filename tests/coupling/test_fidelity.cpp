@@ -8,6 +8,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,7 @@
 #include "dem/bed_config.hpp"
 #include "dem/impact.hpp"
 #include "dem/scene_config.hpp"
+#include "dem/time_step.hpp"
 #include "tests/dem/fcc_agglomerate.hpp"
 #include "tests/test_tmp.hpp"
 
@@ -361,4 +364,32 @@ end_strain = 0.5
   CHECK(rec.from_config.size() == 3);
   CHECK(rec.from_preset.empty());
   CHECK_THROWS_AS(bed_fidelity_defaults("finest", "test", "--fidelity"), InputError);
+}
+
+TEST_CASE("fidelity: every bundled preset's run.dt_safety passes the check a scene's passes",
+          "[fidelity]") {
+  // The presets are compiled in (coupling/fidelity.cpp), so no user file can carry a bad preset
+  // value: a bad edit of the tables is caught here. Each preset's run.dt_safety (campaign/impact
+  // table and bed table) goes through the reader of a user's `[run] dt_safety` (the same range,
+  // dem::dt_safety_in_range, and the same InputError a user gets) and must come out unchanged.
+  auto as_user_key = [](double f) {
+    std::ostringstream run;
+    run << std::setprecision(17) << std::showpoint << "[run]\ndt_safety = " << f << '\n';
+    return dem::read_impact_scene(
+               parse_toml(std::string(kMaterial) + kImpactScene + run.str(), "imp.toml"))
+        .dt_safety;
+  };
+  // The check bites: the ends of (0, 1] as a user would give them.
+  CHECK_THROWS_WITH(as_user_key(0.0), Catch::Matchers::Contains("run.dt_safety"));
+  CHECK_THROWS_WITH(as_user_key(1.5), Catch::Matchers::Contains("a safety factor in (0, 1]"));
+  CHECK(as_user_key(1.0) == 1.0);
+  REQUIRE(campaign_fidelity_presets().size() == 3);
+  for (const CampaignFidelity& p : campaign_fidelity_presets()) {
+    INFO(p.name);
+    const dem::FidelityDefaults bed = bed_fidelity_defaults(p.name, "test", "--fidelity");
+    for (const double f : {p.dt_safety, impact_fidelity_defaults(p).dt_safety, bed.dt_safety}) {
+      CHECK(dem::dt_safety_in_range(f));  // 0 ("not set") is out of range too: all three set it
+      CHECK(as_user_key(f) == f);
+    }
+  }
 }
