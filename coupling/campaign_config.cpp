@@ -85,11 +85,7 @@ CampaignConfig read_campaign_config(const TomlDoc& doc, const std::string& mater
                  "energy_range_J_per_kg", "energies_per_size", "extra_energies_J_per_kg"});
   // The fidelity preset fills the knobs the config leaves out (coupling/fidelity.hpp).
   std::optional<CampaignFidelity> preset;
-  if (!fidelity.empty()) {
-    preset = campaign_fidelity(fidelity, "(command line)", "--fidelity");
-  } else if (auto name = cp.optional_string("fidelity")) {
-    preset = campaign_fidelity(*name, c.file, cp.key_path("fidelity"));
-  }
+  if (const auto choice = choose_fidelity(fidelity, cp)) preset = *choice->preset;
   std::vector<std::string> from_preset, from_config;
   auto note = [&](bool by_preset, const std::string& what) {
     (by_preset ? from_preset : from_config).push_back(what);

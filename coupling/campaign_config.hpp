@@ -58,7 +58,9 @@ struct CampaignConfig {
 /// MATERIAL_FILE_OVERRIDE (command line --material): a material file used instead of the
 /// document's material_file or [material] (the document's own [bond] still applies).
 /// FIDELITY (command line --fidelity): a preset (coupling/fidelity.hpp) used instead of the
-/// document's [campaign] fidelity; explicit config keys still win over the preset's values.
+/// document's [campaign] fidelity (which is still checked: an unknown name there is an InputError
+/// also with FIDELITY; coupling::choose_fidelity); explicit config keys still win over the
+/// preset's values.
 CampaignConfig read_campaign_config(const TomlDoc& doc,
                                     const std::string& material_file_override = "",
                                     const std::string& fidelity = "");

@@ -27,6 +27,21 @@ const CampaignFidelity& campaign_fidelity(const std::string& name, const std::st
   throw InputError(file, key, "\"" + name + "\"", "one of " + fidelity_names());
 }
 
+std::optional<FidelityChoice> choose_fidelity(const std::string& cli, const TomlTable& table) {
+  std::optional<FidelityChoice> c;
+  if (!cli.empty())
+    c = FidelityChoice{&campaign_fidelity(cli, "(command line)", "--fidelity"), "(command line)",
+                       "--fidelity", "--fidelity"};
+  // The key is checked even when the command line overrides it: a misspelt name in a file is
+  // an error there whatever the command line says.
+  if (auto name = table.optional_string("fidelity")) {
+    const std::string key = table.key_path("fidelity");
+    const CampaignFidelity& p = campaign_fidelity(*name, table.file(), key);
+    if (!c) c = FidelityChoice{&p, table.file(), key, "config"};
+  }
+  return c;
+}
+
 dem::FidelityDefaults impact_fidelity_defaults(const CampaignFidelity& p) {
   dem::FidelityDefaults d;
   d.name = p.name;

@@ -40,9 +40,11 @@
 // (spheres across the smallest [feed] size; accurate costs about (12/6)^4 x 2 x 3 = 96 times
 // fast). A packing file (impact `packing`, bed `packing_file`) is used as it is:
 // spheres_across is then not applied (summary.json fidelity_not_applied).
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "common/toml_util.hpp"
 #include "dem/fidelity_defaults.hpp"
 
 namespace pulvis::coupling {
@@ -62,6 +64,18 @@ std::string fidelity_names();
 /// The preset NAME; an unknown name is an InputError naming FILE and KEY (e.g. "--fidelity").
 const CampaignFidelity& campaign_fidelity(const std::string& name, const std::string& file,
                                           const std::string& key);
+/// The preset a run uses and where its name came from.
+struct FidelityChoice {
+  const CampaignFidelity* preset = nullptr;  ///< never null in a returned choice
+  std::string file, key;  ///< "(command line)", "--fidelity"; or the config's file and key path
+  std::string source;     ///< "--fidelity" or "config" (dem::FidelityDefaults::source)
+};
+/// The preset of every calibrate_breakage subcommand that has a config key for it: CLI
+/// (--fidelity NAME) if given, else the key `fidelity` of TABLE (a scene's root, a campaign's
+/// [campaign]); std::nullopt for neither. The command line wins over the key, but both are
+/// checked: an unknown name is an InputError naming --fidelity, or TABLE's file and key path
+/// (e.g. `fidelity`, `campaign.fidelity`), even when --fidelity overrides the key.
+std::optional<FidelityChoice> choose_fidelity(const std::string& cli, const TomlTable& table);
 /// The knobs of campaign preset P that one impact scene has: spheres_across, dt_safety.
 dem::FidelityDefaults impact_fidelity_defaults(const CampaignFidelity& p);
 

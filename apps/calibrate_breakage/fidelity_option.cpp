@@ -17,35 +17,20 @@ std::string brazilian_preset_of_fidelity(const std::string& fidelity) {
   return name == "balanced" ? "default" : name;
 }
 
-namespace {
-/// The preset name and where it is from: the command line wins over the scene's key.
-struct FidelityChoice {
-  std::string name, file, key, source;
-};
-std::optional<FidelityChoice> choose_fidelity(const std::string& cli, const TomlDoc& doc) {
-  if (!cli.empty()) return FidelityChoice{cli, "(command line)", "--fidelity", "--fidelity"};
-  const TomlTable root = TomlTable::root(doc);
-  if (auto name = root.optional_string("fidelity"))
-    return FidelityChoice{*name, doc.file, root.key_path("fidelity"), "config"};
-  return std::nullopt;
-}
-}  // namespace
-
 std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& cli,
                                                                  const TomlDoc& doc) {
-  const auto c = choose_fidelity(cli, doc);
+  const auto c = coupling::choose_fidelity(cli, TomlTable::root(doc));
   if (!c) return std::nullopt;
-  dem::FidelityDefaults d =
-      coupling::impact_fidelity_defaults(coupling::campaign_fidelity(c->name, c->file, c->key));
+  dem::FidelityDefaults d = coupling::impact_fidelity_defaults(*c->preset);
   d.source = c->source;
   return d;
 }
 
 std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& cli,
                                                               const TomlDoc& doc) {
-  const auto c = choose_fidelity(cli, doc);
+  const auto c = coupling::choose_fidelity(cli, TomlTable::root(doc));
   if (!c) return std::nullopt;
-  dem::FidelityDefaults d = coupling::bed_fidelity_defaults(c->name, c->file, c->key);
+  dem::FidelityDefaults d = coupling::bed_fidelity_defaults(c->preset->name, c->file, c->key);
   d.source = c->source;
   return d;
 }

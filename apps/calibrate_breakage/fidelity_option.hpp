@@ -21,9 +21,10 @@ std::string brazilian_preset_of_fidelity(const std::string& fidelity);
 
 /// The knobs a preset sets on one impact scene (the campaign preset's spheres_across and
 /// dt_safety) or on a bed (coupling/fidelity.hpp, bed table). The preset is CLI (--fidelity NAME)
-/// if given, else the top-level key `fidelity = "NAME"` of DOC (as a campaign's [campaign]
-/// fidelity: the command line wins over the key, and the key is then not read); std::nullopt for
-/// neither. An unknown name is an InputError naming --fidelity, or DOC's file and key `fidelity`.
+/// if given, else the top-level key `fidelity = "NAME"` of DOC (coupling::choose_fidelity, as a
+/// campaign's [campaign] fidelity: the command line wins over the key); std::nullopt for neither.
+/// An unknown name is an InputError naming --fidelity, or DOC's file and key `fidelity` (also
+/// when --fidelity overrides the key).
 std::optional<dem::FidelityDefaults> impact_defaults_of_fidelity(const std::string& cli,
                                                                  const TomlDoc& doc);
 std::optional<dem::FidelityDefaults> bed_defaults_of_fidelity(const std::string& cli,

@@ -70,7 +70,8 @@ bad_preset() {  # SUBCOMMAND SCENE [--fidelity finest]: an unknown preset is one
 }
 bad_preset impact "$T/imp_free.toml" --fidelity finest
 bad_preset impact "$T/imp_key_bad.toml"
-# --fidelity wins over the key, also over a bad one (the key is then not read, as a campaign's).
+# A bad --fidelity over a good key is refused; a bad key under a good --fidelity too
+# (fidelity_key_cli.sh).
 bad_preset impact "$T/imp_key.toml" --fidelity finest
 
 for p in fast accurate; do
@@ -86,7 +87,6 @@ run_impact() {  # SCENE OUT [args]: a run that must succeed
 run_impact "$T/imp_key.toml" imp_key
 run_impact "$T/imp_key.toml" imp_key_cli --fidelity accurate
 run_impact "$T/imp_key_dt.toml" imp_key_dt
-run_impact "$T/imp_key_bad.toml" imp_key_bad_cli --fidelity fast
 grep -qF "fidelity preset fast (from the config key fidelity)" "$T/imp_key.err" ||
   fail "impact: the note does not say the preset is the config's: $(cat "$T/imp_key.err")"
 /usr/bin/python3 - "$T" <<'PY' || fail "impact: recorded knobs differ from the README table"
@@ -117,11 +117,10 @@ assert abs(e["dt_s"] / run["fast"]["dt_s"] - 0.5 / table["fast"][col]) < 1e-8
 for p in ("fast", "accurate"):
     assert run[p]["fidelity_source"] == "--fidelity", run[p]["fidelity_source"]
 # The key fidelity = "fast" sets the same knobs as --fidelity fast; --fidelity accurate wins
-# over it (also over a bad key name); an explicit run.dt_safety wins over the key.
+# over it; an explicit run.dt_safety wins over the key.
 key = {k: json.load(open(f"{T}/{k}/summary.json"))
-       for k in ("imp_key", "imp_key_cli", "imp_key_dt", "imp_key_bad_cli")}
-for k, p, src in (("imp_key", "fast", "config"), ("imp_key_cli", "accurate", "--fidelity"),
-                  ("imp_key_bad_cli", "fast", "--fidelity")):
+       for k in ("imp_key", "imp_key_cli", "imp_key_dt")}
+for k, p, src in (("imp_key", "fast", "config"), ("imp_key_cli", "accurate", "--fidelity")):
     s = key[k]
     assert s["fidelity"] == p and s["fidelity_source"] == src, (k, s["fidelity"], s["fidelity_source"])
     assert s["dt_safety"] == table[p][col], (k, s["dt_safety"], table[p][col])

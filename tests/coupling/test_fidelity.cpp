@@ -22,6 +22,7 @@
 #include "dem/scene_config.hpp"
 #include "dem/time_step.hpp"
 #include "tests/dem/fcc_agglomerate.hpp"
+#include "tests/input_error_of.hpp"
 #include "tests/test_tmp.hpp"
 
 using namespace pulvis;
@@ -106,6 +107,16 @@ spheres_across = 6
   // The config's [campaign] fidelity key is used when the command line gives none.
   CHECK(read("fidelity = \"balanced\"").grid.repeats == preset("balanced").repeats);
   CHECK(read("fidelity = \"balanced\"", "fast").grid.repeats == preset("fast").repeats);
+  // The command line wins over the key, but a misspelt key is refused even then, naming the
+  // file, the key, the value and the names (coupling::choose_fidelity).
+  for (const std::string cli : {"", "fast"}) {
+    const auto e = test::input_error_of([&] { read("fidelity = \"quick\"", cli); });
+    REQUIRE(e);
+    CHECK(e->file() == "fid.toml");
+    CHECK(e->key() == "campaign.fidelity");
+    CHECK_THAT(e->what(), Catch::Matchers::Contains("\"quick\"") &&
+                              Catch::Matchers::Contains("fast|balanced|accurate"));
+  }
 }
 
 TEST_CASE("fidelity: the provenance note names where the sphere size came from", "[fidelity]") {
