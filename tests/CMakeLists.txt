@@ -6,7 +6,7 @@ foreach(layer common pbm dem coupling)
     add_executable(test_${layer} ${${layer}_tests})
     target_link_libraries(test_${layer} PRIVATE pulvis::${layer} Catch2::Catch2WithMain)
     target_compile_definitions(test_${layer} PRIVATE
-      PULVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PULVIS_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      PULVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       PULVIS_TEST_TMP_DIR="${PROJECT_BINARY_DIR}/test_tmp")  # scratch root of tests/test_tmp.hpp
     catch_discover_tests(test_${layer} TEST_PREFIX "${layer}: "
                          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
@@ -20,6 +20,12 @@ foreach(script ${app_tests})
            COMMAND bash ${script} $<TARGET_FILE_DIR:mill_pbm> ${PROJECT_SOURCE_DIR}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
+
+# Two processes of one test binary at once share no scratch (tests/test_tmp.hpp): the test files
+# that write folders, in 4 concurrent pairs (about a second).
+add_test(NAME "tests: concurrent test processes share no scratch"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/concurrent_scratch.sh $<TARGET_FILE:test_coupling> 4
+                 "[#test_campaign],[#test_campaign_kernels],[#test_kernels]")
 
 # Layering: dem knows nothing of pbm, pbm nothing of dem.
 add_test(NAME "layering: dem and pbm independent"

@@ -11,6 +11,7 @@
 
 #include "common/error.hpp"
 #include "coupling/campaign.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis::coupling;
 namespace fs = std::filesystem;
@@ -18,7 +19,8 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::path(PULVIS_BINARY_DIR) / "test_output" / ("campaign_" + name);
+  // This process's private scratch directory: concurrent test processes never share it.
+  fs::path d = pulvis::test::tmp_path("campaign_" + name);
   fs::remove_all(d);
   return d;
 }

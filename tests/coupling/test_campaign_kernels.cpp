@@ -14,6 +14,7 @@
 #include "coupling/campaign_config.hpp"
 #include "coupling/campaign_kernels.hpp"
 #include "coupling/kernels_file.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis::coupling;
 namespace fs = std::filesystem;
@@ -40,7 +41,8 @@ seed = 5
 )";
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::path(PULVIS_BINARY_DIR) / "test_output" / ("campaign_kernels_" + name);
+  // This process's private scratch directory: concurrent test processes never share it.
+  fs::path d = pulvis::test::tmp_path("campaign_kernels_" + name);
   fs::remove_all(d);
   return d;
 }
