@@ -378,6 +378,12 @@ ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cell
     }
     fit.x_w_min_ci_high = bisect(profile_C, inner, outer);
   }
+  // Separated: the Hessian at the optimizer's stopping point on the falling slope gives finite
+  // numbers that mean nothing; no SEs and no correlation, as with information_singular (NaN, so
+  // f_mat_se, x_w_min_se and the correlation are NaN exactly when standard_errors_available is
+  // false). Only here, after the intervals, whose bracketing steps used them as a scale.
+  if (fit.separated)
+    fit.f_mat_se = fit.x_w_min_se = fit.correlation = std::numeric_limits<double>::quiet_NaN();
   return fit;
 }
 

@@ -44,7 +44,8 @@ struct ProbabilityFit {
   double x_w_min_J_m_per_kg = 0;
   /// Standard errors from the inverse observed Fisher information (analytic Hessian of the
   /// negative log-likelihood at the optimum) and the correlation of the two estimates; NaN
-  /// (and information_singular) when that matrix is not positive definite at the optimum.
+  /// (and information_singular) when that matrix is not positive definite at the optimum, and
+  /// NaN for separated outcomes: NaN exactly when standard_errors_available is false.
   double f_mat_se = 0, x_w_min_se = 0, correlation = 0;
   /// True when the optimum sits on a kink of -ln L (x_w_min at the x W of a cell with no break,
   /// typical of few energies): no SE then, the profile intervals still hold.
@@ -59,7 +60,8 @@ struct ProbabilityFit {
   bool x_w_min_at_bound = false;
   /// True when the outcomes are separated in x W_m (see outcomes_separation): -ln L has no
   /// finite minimum in f_Mat (it keeps falling as f_Mat -> infinity), so the SEs at the
-  /// optimizer's stopping point mean nothing and f_mat_ci_high is +infinity.
+  /// optimizer's stopping point mean nothing: f_mat_se, x_w_min_se and correlation are NaN, and
+  /// f_mat_ci_high is +infinity.
   bool separated = false;
   /// With `separated`: the highest x W_m with an unbroken impact and the lowest with a broken
   /// one [J m/kg] (equal when the only mixed cells sit at one x W_m); NaN in a fit that is not.
@@ -98,7 +100,8 @@ double breakage_neg_log_likelihood(const std::vector<ProbabilityCell>& cells, do
 /// trial) and pulvis::RuntimeError when the minimizer fails. An optimum where the observed
 /// information is not positive definite gives NaN standard errors (information_singular).
 /// Separated outcomes (outcomes_separation) still give a fit, flagged `separated`, with
-/// standard_errors_available false and f_mat_ci_high = +infinity.
+/// standard_errors_available false, NaN f_mat_se, x_w_min_se and correlation, and
+/// f_mat_ci_high = +infinity.
 ProbabilityFit fit_breakage_probability(const std::vector<ProbabilityCell>& cells);
 
 }  // namespace pulvis::coupling

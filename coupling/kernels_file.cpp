@@ -187,6 +187,9 @@ Kernels read_kernels(const fs::path& file) {
   p.separated = f.has_attr("/", "separated") && f.attr_int("/", "separated") != 0;
   p.separation_unbroken_x_w = p.separated ? f.attr_double("/", "separation_unbroken_x_w") : kNaN;
   p.separation_broken_x_w = p.separated ? f.attr_double("/", "separation_broken_x_w") : kNaN;
+  // The Hessian of a separated fit means nothing (breakage_probability.hpp): its SEs and
+  // correlation are NaN, also those of a file whose writer stored the optimizer's finite ones.
+  if (p.separated) p.f_mat_se = p.x_w_min_se = p.correlation = kNaN;
   if (p.separated && !(p.separation_unbroken_x_w >= 0 &&
                        p.separation_broken_x_w >= p.separation_unbroken_x_w))
     throw InputError(name, "separation_unbroken_x_w / separation_broken_x_w",

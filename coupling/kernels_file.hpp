@@ -3,7 +3,9 @@
 // provenance, and DIR/kernels_summary.csv for people. Layout (all SI unless the name says):
 //   /  attributes  format = "pulvis kernels 1", f_mat [kg/(J m)], x_w_min [J m/kg] (contract
 //      names), f_mat_se, x_w_min_se, f_mat_ci_low/high, x_w_min_ci_low/high (95 % profile
-//      likelihood), f_mat_x_w_min_correlation, neg_log_likelihood, x_w_min_at_bound (0/1),
+//      likelihood), f_mat_x_w_min_correlation (the SEs and the correlation are NaN exactly when
+//      standard_errors_available = 0; read as NaN when separated = 1, also from older files
+//      that stored finite ones), neg_log_likelihood, x_w_min_at_bound (0/1),
 //      standard_errors_available (0/1: both SEs finite and not separated; absent in older
 //      files, then read as "both SEs finite and not separated"), separated (0/1: the outcomes
 //      are separated in x W_m, f_Mat unbounded above; absent in older files, then 0),

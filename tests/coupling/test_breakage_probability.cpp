@@ -245,6 +245,11 @@ TEST_CASE("Separated outcomes: f_Mat unbounded above, no SEs, the reason says wh
     const auto fit = fit_breakage_probability(cells);  // it still returns
     CHECK(fit.separated);
     CHECK_FALSE(fit.standard_errors_available);
+    // No finite optimum, so no Hessian there to invert: the SEs and the correlation are NaN
+    // (the optimizer's stopping point on the falling slope would give finite, arbitrary ones).
+    CHECK(std::isnan(fit.f_mat_se));
+    CHECK(std::isnan(fit.x_w_min_se));
+    CHECK(std::isnan(fit.correlation));
     CHECK(fit.separation_unbroken_x_w == Approx(0.03).epsilon(1e-12));
     CHECK(fit.separation_broken_x_w == Approx(0.1).epsilon(1e-12));
     CHECK(std::isinf(fit.f_mat_ci_high));
@@ -274,6 +279,9 @@ TEST_CASE("Separated outcomes: f_Mat unbounded above, no SEs, the reason says wh
     CHECK(fit.separated);
     CHECK_FALSE(fit.standard_errors_available);
     CHECK(fit.neg_log_likelihood >= inf_nll - 1e-12);
+    CHECK(std::isnan(fit.f_mat_se));
+    CHECK(std::isnan(fit.x_w_min_se));
+    CHECK(std::isnan(fit.correlation));
     CHECK(std::isinf(fit.f_mat_ci_high));
     CHECK(brute_profile_f(cells, fit.f_mat_ci_low, 0.03) - inf_nll == Approx(1.92).margin(0.02));
     CHECK_THAT(standard_errors_note(fit),

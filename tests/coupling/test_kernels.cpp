@@ -310,6 +310,16 @@ void set_se_flag(const fs::path& file, std::int64_t value) {
   }
   REQUIRE(H5Fclose(f) >= 0);
 }
+// Overwrites the double attribute NAME of FILE's root (what another writer might have stored).
+void set_attr_double(const fs::path& file, const char* name, double value) {
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t a = H5Aopen(f, name, H5P_DEFAULT);
+  REQUIRE(a >= 0);
+  REQUIRE(H5Awrite(a, H5T_NATIVE_DOUBLE, &value) >= 0);
+  REQUIRE(H5Aclose(a) >= 0);
+  REQUIRE(H5Fclose(f) >= 0);
+}
 std::string summary_text(const fs::path& dir) {
   std::ifstream in(dir / "kernels_summary.csv");
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -345,9 +355,10 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   CHECK(summary_text(dir / "kink").find("\n# standard_errors_available = 0 (no standard errors") !=
         std::string::npos);
 
-  // Separated outcomes (ci_chain's pattern: whole at 2 J/kg, broken at 300 and 3000, 2.6 mm): the
-  // optimizer's SEs are finite but f_Mat is unbounded above, so the flag is 0, `separated` is 1
-  // and the reason and the infinite upper end survive the round trip.
+  // Separated outcomes (ci_chain's pattern: whole at 2 J/kg, broken at 300 and 3000, 2.6 mm):
+  // f_Mat is unbounded above, so the optimizer's Hessian means nothing: the flag is 0,
+  // `separated` is 1, the SEs and the correlation are NaN in the file, and the reason and the
+  // infinite upper end survive the round trip.
   Kernels sep = normal;
   sep.probability = fit_breakage_probability(
       {{2.6e-3, 2, 1, 1, 0}, {2.6e-3, 300, 1, 1, 1}, {2.6e-3, 3000, 1, 1, 1}});
@@ -356,6 +367,15 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   const fs::path sep_h5 = dir / "sep" / "kernels.h5";
   CHECK(se_flag_in(sep_h5) == 0);
   CHECK(pulvis::H5File::open_read(sep_h5.string()).attr_int("/", "separated") == 1);
+  {
+    const auto h5 = pulvis::H5File::open_read(sep_h5.string());
+    CHECK(std::isnan(h5.attr_double("/", "f_mat_se")));
+    CHECK(std::isnan(h5.attr_double("/", "x_w_min_se")));
+    CHECK(std::isnan(h5.attr_double("/", "f_mat_x_w_min_correlation")));
+    // The fit itself is there: finite f_Mat and threshold, lower end of f's interval.
+    CHECK(std::isfinite(h5.attr_double("/", "f_mat")));
+    CHECK(std::isfinite(h5.attr_double("/", "f_mat_ci_low")));
+  }
   const auto sep_read = read_kernels(sep_h5).probability;
   CHECK_FALSE(sep_read.standard_errors_available);
   CHECK(sep_read.separated);
@@ -375,9 +395,19 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   // A flag that contradicts the SEs is a damaged file.
   set_se_flag(kink_h5, 1);
   CHECK_THROWS_WITH(read_kernels(kink_h5), Catch::Contains("standard_errors_available"));
-  // ... and so is a flag of 1 on separated outcomes, whose SEs are finite.
+  // ... and so is a flag of 1 on separated outcomes.
   set_se_flag(sep_h5, 1);
   CHECK_THROWS_WITH(read_kernels(sep_h5), Catch::Contains("separated = 1"));
+  // A separated file of an older writer, which stored the optimizer's finite SEs: read as NaN.
+  set_se_flag(sep_h5, 0);
+  set_attr_double(sep_h5, "f_mat_se", 12.5);
+  set_attr_double(sep_h5, "x_w_min_se", 0.25);
+  set_attr_double(sep_h5, "f_mat_x_w_min_correlation", 0.5);
+  const auto old_sep = read_kernels(sep_h5).probability;
+  CHECK_FALSE(old_sep.standard_errors_available);
+  CHECK(std::isnan(old_sep.f_mat_se));
+  CHECK(std::isnan(old_sep.x_w_min_se));
+  CHECK(std::isnan(old_sep.correlation));
   fs::remove_all(dir);
 }
 
