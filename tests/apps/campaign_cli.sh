@@ -12,12 +12,13 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/campaign_cli.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# expect_input_error NAME KEY CONFIG_TEXT: exit code 2, one stderr line naming the key, no folder.
+# expect_input_error NAME KEY CONFIG_TEXT [ARGS...]: exit code 2, one stderr line naming the key,
+# no folder.
 expect_input_error() {
   local name=$1 key=$2 text=$3
   printf '%s\n' "$text" >"$tmp/$name.toml"
   set +e
-  "$cb" campaign "$tmp/$name.toml" -o "$tmp/out_$name" --no-progress >"$tmp/$name.out" 2>"$tmp/$name.err"
+  "$cb" campaign "$tmp/$name.toml" -o "$tmp/out_$name" --no-progress "${@:4}" >"$tmp/$name.out" 2>"$tmp/$name.err"
   local rc=$?
   set -e
   [ "$rc" -eq 2 ] || fail "$name: exit code $rc, expected 2 ($(cat "$tmp/$name.err"))"
@@ -35,6 +36,9 @@ expect_input_error negative_size campaign.sizes_mm "$(sed 's/^sizes_mm = .*/size
 expect_input_error unknown_key campaign.repeat "$(sed 's/^repeats = /repeat = /' <<<"$base")"
 expect_input_error both_lists campaign.speeds_m_s "$(sed 's/^repeats = .*/repeats = 2\nspeeds_m_s = [3]/' <<<"$base")"
 expect_input_error bad_fidelity campaign.fidelity "$(sed 's/^repeats = .*/repeats = 2\nfidelity = "quick"/' <<<"$base")"
+# --fidelity wins over the key, but a bad key is refused even then, naming key and value.
+expect_input_error bad_fidelity_under_cli "campaign.fidelity' = \"quick\": expected one of fast|balanced|accurate" \
+  "$(sed 's/^repeats = .*/repeats = 2\nfidelity = "quick"/' <<<"$base")" --fidelity fast
 expect_input_error both_radius_keys campaign.spheres_across \
   "$(sed 's/^repeats = .*/repeats = 2\nsphere_radius_um = 100\nspheres_across = 4/' <<<"$base")"
 # An extra energy beyond the 1000 m/s impact limit (plane: v = sqrt(2 W) = 1095 m/s for 600000

@@ -2,7 +2,7 @@
 # calibrate_breakage impact|bed --fidelity NAME, or the scene's top-level key fidelity = "NAME"
 # (README "Fidelity presets"): an unknown preset is one stderr line naming --fidelity (or the file
 # and the key) and exit code 2 with nothing written; a preset sets the knobs the scene leaves
-# out, an explicit key wins, and --fidelity wins over the key. The expected values are read from the README's preset table (the
+# out, an explicit key wins, and --fidelity wins over the key (a bad key is refused even then). The expected values are read from the README's preset table (the
 # documented truth), not from an earlier run; and the recorded dt_safety is checked to be the one
 # used (dt_s scales with it: dt = dt_safety x the P-wave step of the same spheres, MODEL.md 1.6).
 # Both scenes use packing files (no packing generator: seconds), so spheres_across is recorded as
@@ -55,24 +55,28 @@ impact_scene "$T/imp_key.toml" "" 'fidelity = "fast"'
 impact_scene "$T/imp_key_dt.toml" "dt_safety = 0.5" 'fidelity = "accurate"'
 impact_scene "$T/imp_key_bad.toml" "" 'fidelity = "finest"'
 
-bad_preset() {  # SUBCOMMAND SCENE [--fidelity finest]: an unknown preset is one line naming
-  # --fidelity (or the scene file and its key fidelity), exit 2, no output.
+bad_preset() {  # SUBCOMMAND SCENE [--fidelity NAME]: an unknown preset (--fidelity finest, else
+  # the scene's key fidelity = "finest", also under a good --fidelity) is one line naming
+  # --fidelity (or the scene file and its key fidelity), the value and the names, exit 2, no output.
   local name want
-  name=bad_$1_$(basename "$2" .toml)
-  if [ $# -gt 2 ]; then want="(command line): key '--fidelity' = \"finest\""
+  name=bad_$1_$(basename "$2" .toml)${4:+_$4}
+  if [ "${4:-}" = finest ]; then want="(command line): key '--fidelity' = \"finest\""
   else want="$2: key 'fidelity' = \"finest\""; fi
   "$BIN" "$1" "$2" "${@:3}" --out "$T/$name" --quiet > /dev/null 2> "$T/$name.err"
   local rc=$?
   [ $rc -eq 2 ] || fail "$name: exit $rc, expected 2 ($(cat "$T/$name.err"))"
   [ "$(wc -l < "$T/$name.err")" -eq 1 ] || fail "$name: stderr not one line: $(cat "$T/$name.err")"
   grep -qF -- "$want" "$T/$name.err" || fail "$name: message does not name $want: $(cat "$T/$name.err")"
+  grep -qF -- "fast|balanced|accurate" "$T/$name.err" || fail "$name: no list of names: $(cat "$T/$name.err")"
   [ ! -e "$T/$name" ] || fail "$name: output written despite a bad preset"
 }
 bad_preset impact "$T/imp_free.toml" --fidelity finest
 bad_preset impact "$T/imp_key_bad.toml"
-# A bad --fidelity over a good key is refused; a bad key under a good --fidelity too
-# (fidelity_key_cli.sh).
+# --fidelity wins over the key, but both are checked: a bad --fidelity over a good key is
+# refused, and so is a bad key under a good --fidelity (coupling::choose_fidelity).
 bad_preset impact "$T/imp_key.toml" --fidelity finest
+bad_preset impact "$T/imp_key_bad.toml" --fidelity fast
+bad_preset impact "$T/imp_key_bad.toml" --fidelity accurate
 
 for p in fast accurate; do
   "$BIN" impact "$T/imp_free.toml" --fidelity $p --out "$T/imp_$p" --quiet --no-snapshots \
@@ -161,6 +165,7 @@ bed_scene "$T/bed_key_accurate.toml" "" "" 'fidelity = "accurate"'
 bed_scene "$T/bed_key_bad.toml" "" "" 'fidelity = "finest"'
 bad_preset bed "$T/bed_free.toml" --fidelity finest
 bad_preset bed "$T/bed_key_bad.toml"
+bad_preset bed "$T/bed_key_bad.toml" --fidelity balanced
 "$BIN" bed "$T/bed_key.toml" --out "$T/bed_key" --quiet > /dev/null 2> "$T/bed_key.err" ||
   fail "bed key: $(cat "$T/bed_key.err")"
 # --fidelity balanced over the config's fidelity = "accurate" (the CLI wins).
