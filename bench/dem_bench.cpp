@@ -4,6 +4,9 @@
 //   agglomerate: ~4,000 bonded spheres of radius 50 µm (100 µm diameter) in a ball, hitting a
 //                rigid plane at 10 m/s (bonds with moments, friction, breakage).
 // Prints one line with particle_steps_per_s=<number>; never asserts.
+// --search-only: times the neighbour search (find_pairs, cutoff R_i + R_j + skin) alone on the
+// scene's initial positions, at 1 and 2 threads: searches per second, CPU time per search, pairs,
+// and the 2-thread speed-up.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -12,8 +15,10 @@
 #include <ctime>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "dem/neighbor_list.hpp"
 #include "dem/packing.hpp"
 #include "dem/simulation.hpp"
 
@@ -57,6 +62,33 @@ Particles fcc(int n, double d, double jitter, std::uint64_t seed, double crop_ra
   return p;
 }
 
+/// Times find_pairs on (x, radius) at 1 and 2 threads, `searches` times each after one warm-up
+/// search (buffers kept, as the engine's neighbour list does), and prints the rates.
+void search_bench(const std::string& scene, const Particles& p, const PeriodicCell* cell,
+                  double skin_m, std::size_t searches) {
+  double rate[2] = {0, 0};
+  for (int t = 1; t <= 2; ++t) {
+    std::vector<NeighborPair> pairs;
+    PairSearchScratch scratch;
+    find_pairs(p.x, p.radius, cell, 1.0, skin_m, t, pairs, scratch);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
+    for (std::size_t s = 0; s < searches; ++s)
+      find_pairs(p.x, p.radius, cell, 1.0, skin_m, t, pairs, scratch);
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+    rate[t - 1] = double(searches) / secs;
+    std::printf(
+        "search: scene=%s threads=%d spheres=%zu pairs=%zu searches=%zu seconds=%.3f "
+        "searches_per_s=%.1f cpu_ms_per_search=%.3f ns_cpu_per_sphere=%.1f\n",
+        scene.c_str(), t, p.size(), pairs.size(), searches, secs, rate[t - 1],
+        1e3 * cpu / double(searches), 1e9 * cpu / double(searches) / double(p.size()));
+  }
+  std::printf("search: speedup_2_over_1_threads=%.2f (wall-clock rates; under load, compare CPU)\n",
+              rate[1] / rate[0]);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -87,6 +119,13 @@ int main(int argc, char** argv) {
   app.add_option("--chunks", chunks,
                  "interaction chunks per thread that the threads share out (default: the "
                  "engine's, 4)")
+      ->check(CLI::PositiveNumber);
+  bool search_only = false;
+  std::size_t searches = 500;
+  app.add_flag("--search-only", search_only,
+               "time the neighbour search alone on the initial positions at 1 and 2 threads "
+               "(cutoff R_i + R_j + skin) instead of running the scene");
+  app.add_option("--searches", searches, "searches per thread count with --search-only")
       ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
@@ -145,6 +184,15 @@ int main(int argc, char** argv) {
   if (skin_radii > 0) sim->set_skin(skin_radii * kR);
   if (chunks > 0) sim->set_chunks_per_thread(chunks);
   sim->set_force_profile(profile);
+  if (search_only) {
+    const Particles& ps = std::as_const(*sim).particles();
+    double mean_r = 0;
+    for (double r : ps.radius) mean_r += r / double(ps.size());
+    // The engine's default skin, 0.4 mean radii (Simulation::rebuild_neighbors), or --skin.
+    const double skin_m = skin_radii > 0 ? skin_radii * kR : 0.4 * mean_r;
+    search_bench(scene, ps, scene == "fcc" ? &sim->cell() : nullptr, skin_m, searches);
+    return 0;
+  }
   sim->step();  // neighbour list and first forces outside the timing
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
