@@ -100,65 +100,108 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
     ++start[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0] + 1];
   }
   for (std::size_t b = 0; b < nbins; ++b) start[b + 1] += start[b];
+  // The spheres in bin order, with their positions and radii alongside (the scan streams
+  // through them instead of gathering x[j], radius[j]).
+  std::vector<PairSearchScratch::Binned>& binned = scratch.binned;
+  binned.resize(n);
   {
     fill.assign(start.begin(), start.end() - 1);
-    for (std::size_t p = 0; p < n; ++p)
-      order[fill[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]]++] =
-          std::uint32_t(p);
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::uint32_t q =
+          fill[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]]++;
+      order[q] = std::uint32_t(p);
+      binned[q] = {x[p], radius[p], wrap[p]};
+    }
   }
 
   // Each thread scans a contiguous block of spheres i and the blocks are concatenated in
   // order, so the list (sorted by i, then j, k) is the same for every thread count.
-  auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst) {
-    std::vector<NeighborPair> mine;
+  // Sphere i's candidates j (the spheres of the bins around its own) are all written into
+  // `cand` and the count advances by the test (j > i and within the cutoff), without a branch
+  // per candidate; the few that stay are sorted by (j, k).
+  auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst_shared,
+                  std::vector<NeighborPair>& cand) {
+    // dst_shared's header sits next to other blocks' (fill_in_blocks): work on a private one.
+    std::vector<NeighborPair> dst;
+    dst.swap(dst_shared);
+    const std::uint32_t* const ord = order.data();
+    const PairSearchScratch::Binned* const bx = binned.data();
     for (std::size_t i = i_lo; i < i_hi; ++i) {
-      mine.clear();
-      for (int oz = -reach[2]; oz <= reach[2]; ++oz)
-        for (int oy = -reach[1]; oy <= reach[1]; ++oy)
-          for (int ox = -reach[0]; ox <= reach[0]; ++ox) {
-            const int o[3] = {ox, oy, oz};
-            int t[3];
-            Vec3i img;
-            bool skip = false;
-            for (int a = 0; a < 3; ++a) {
-              const int ta = bin_of[i][a] + o[a];
-              if (cell) {
+      std::size_t cnt = 0;
+      const Vec3 xi = x[i];
+      const double ri = radius[i];
+      const std::uint32_t ui = std::uint32_t(i);
+      // Candidates q in [q0, q1) of one bin row, seen through image img (zero when open).
+      auto take = [&](std::uint32_t q0, std::uint32_t q1, const Vec3i& img) {
+        if (cnt + (q1 - q0) > cand.size()) cand.resize(cnt + (q1 - q0));
+        NeighborPair* const c = cand.data();
+        for (std::uint32_t q = q0; q < q1; ++q) {
+          const std::uint32_t j = ord[q];
+          Vec3i k = Vec3i::Zero();
+          Vec3 r = bx[q].x - xi;
+          if (cell) {
+            k = img - bx[q].wrap + wrap[i];
+            r += cell->shift(k);
+          }
+          const double cut = factor * (ri + bx[q].r) + extra_m;
+          c[cnt] = {std::int32_t(i), std::int32_t(j), k};
+          cnt += std::size_t((j > ui) & (r.squaredNorm() < cut * cut));
+        }
+      };
+      if (!cell) {
+        // Open: the bins (x-1 .. x+1) of a row are consecutive in bin order, one range each.
+        const int x0 = std::max(bin_of[i][0] - 1, 0), x1 = std::min(bin_of[i][0] + 1, nb[0] - 1);
+        for (int tz = std::max(bin_of[i][2] - 1, 0); tz <= std::min(bin_of[i][2] + 1, nb[2] - 1);
+             ++tz)
+          for (int ty = std::max(bin_of[i][1] - 1, 0);
+               ty <= std::min(bin_of[i][1] + 1, nb[1] - 1); ++ty) {
+            const std::size_t row = (std::size_t(tz) * nb[1] + ty) * nb[0];
+            take(start[row + x0], start[row + x1 + 1], Vec3i::Zero());
+          }
+      } else {
+        for (int oz = -reach[2]; oz <= reach[2]; ++oz)
+          for (int oy = -reach[1]; oy <= reach[1]; ++oy)
+            for (int ox = -reach[0]; ox <= reach[0]; ++ox) {
+              const int o[3] = {ox, oy, oz};
+              int t[3];
+              Vec3i img;
+              for (int a = 0; a < 3; ++a) {
+                const int ta = bin_of[i][a] + o[a];
                 img[a] = floor_div(ta, nb[a]);
                 t[a] = ta - img[a] * nb[a];
-              } else {
-                img[a] = 0;
-                t[a] = ta;
-                if (ta < 0 || ta >= nb[a]) skip = true;
               }
+              const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
+              take(start[b], start[b + 1], img);
             }
-            if (skip) continue;
-            const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
-            for (std::uint32_t q = start[b]; q < start[b + 1]; ++q) {
-              const std::size_t j = order[q];
-              if (j <= i) continue;
-              Vec3i k = Vec3i::Zero();
-              Vec3 r = x[j] - x[i];
-              if (cell) {
-                k = img - wrap[j] + wrap[i];
-                r += cell->shift(k);
-              }
-              const double c = factor * (radius[i] + radius[j]) + extra_m;
-              if (r.squaredNorm() < c * c) mine.push_back({std::int32_t(i), std::int32_t(j), k});
-            }
-          }
-      std::sort(mine.begin(), mine.end(), pair_less);
-      dst.insert(dst.end(), mine.begin(), mine.end());
+      }
+      NeighborPair* const c = cand.data();
+      if (cnt <= 32) {
+        for (std::size_t u = 1; u < cnt; ++u) {  // insertion sort: a handful of pairs
+          const NeighborPair v = c[u];
+          std::size_t w = u;
+          for (; w > 0 && pair_less(v, c[w - 1]); --w) c[w] = c[w - 1];
+          c[w] = v;
+        }
+      } else {
+        std::sort(c, c + cnt, pair_less);
+      }
+      dst.insert(dst.end(), c, c + cnt);
     }
+    dst.swap(dst_shared);
   };
   // Fewer than ~1000 spheres per thread is not worth a parallel region.
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  if (scratch.cand.size() < std::size_t(nt)) scratch.cand.resize(std::size_t(nt));
   if (nt == 1) {
-    scan(0, n, out);
+    scan(0, n, out, scratch.cand[0]);
     return;
   }
   // Blocks of spheres taken by the threads as they come free, joined in block order: the list
-  // does not depend on who scanned what.
-  fill_in_blocks(nt, n, scratch.part, out, scan);
+  // does not depend on who scanned what. Each thread has its own candidate buffer.
+  fill_in_blocks(nt, n, scratch.part, out,
+                 [&](std::size_t lo, std::size_t hi, std::vector<NeighborPair>& dst) {
+                   scan(lo, hi, dst, scratch.cand[std::size_t(omp_get_thread_num())]);
+                 });
 }
 
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,
