@@ -119,11 +119,8 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   // Sphere i's candidates j (the spheres of the bins around its own) are all written into
   // `cand` and the count advances by the test (j > i and within the cutoff), without a branch
   // per candidate; the few that stay are sorted by (j, k).
-  auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst_shared,
+  auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst,
                   std::vector<NeighborPair>& cand) {
-    // dst_shared's header sits next to other blocks' (fill_in_blocks): work on a private one.
-    std::vector<NeighborPair> dst;
-    dst.swap(dst_shared);
     const std::uint32_t* const ord = order.data();
     const PairSearchScratch::Binned* const bx = binned.data();
     for (std::size_t i = i_lo; i < i_hi; ++i) {
@@ -187,7 +184,6 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
       }
       dst.insert(dst.end(), c, c + cnt);
     }
-    dst.swap(dst_shared);
   };
   // Fewer than ~1000 spheres per thread is not worth a parallel region.
   const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));

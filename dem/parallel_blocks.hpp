@@ -20,7 +20,7 @@ inline std::pair<std::size_t, std::size_t> block_range(std::size_t count, std::s
 /// `out` = the concatenation, in block order, of what fill(lo, hi, dst) appends for the K = 8·nt
 /// blocks of [0, count). nt threads take the blocks as they come free (a slower core takes
 /// fewer), each into its own buffer of `parts` (kept between calls: no allocation once warm),
-/// then copy them into place in parallel.
+/// then copy them into place in parallel. fill's `dst` is a private vector holding that buffer.
 template <class T, class Fill>
 void fill_in_blocks(int nt, std::size_t count, std::vector<std::vector<T>>& parts,
                     std::vector<T>& out, Fill&& fill) {
@@ -30,9 +30,14 @@ void fill_in_blocks(int nt, std::size_t count, std::vector<std::vector<T>>& part
   {
 #pragma omp for schedule(dynamic, 1)
     for (std::size_t c = 0; c < K; ++c) {
-      parts[c].clear();
+      // Filled through a private header: parts[c]'s sits in a cache line with its neighbours',
+      // which other threads are filling (false sharing on every append otherwise).
+      std::vector<T> mine;
+      mine.swap(parts[c]);
+      mine.clear();
       const auto [lo, hi] = block_range(count, c, K);
-      fill(lo, hi, parts[c]);
+      fill(lo, hi, mine);
+      mine.swap(parts[c]);
     }
 #pragma omp single
     {
