@@ -54,4 +54,43 @@ void fill_in_blocks(int nt, std::size_t count, std::vector<std::vector<T>>& part
   }
 }
 
+/// Stable compaction in blocks of [0, count): count(lo, hi) is how many items of [lo, hi) are
+/// kept, resize(m) sizes the output to the total, and emit(lo, hi, d) writes the kept items of
+/// [lo, hi) from output index d on (d: the number kept before lo). With nt > 1 the K = 8·nt
+/// blocks are counted, then emitted, by the threads as they come free; with one thread it is
+/// one block and no parallel region. The output does not depend on nt. `counts` is kept
+/// between calls (no allocation once warm). Returns the number kept.
+template <class Count, class Resize, class Emit>
+std::size_t compact_in_blocks(int nt, std::size_t count, std::vector<std::size_t>& counts,
+                              Count&& count_fn, Resize&& resize, Emit&& emit) {
+  if (nt <= 1) {
+    const std::size_t kept = count_fn(std::size_t(0), count);
+    resize(kept);
+    emit(std::size_t(0), count, std::size_t(0));
+    return kept;
+  }
+  const std::size_t K = 8 * std::size_t(nt);
+  counts.resize(K + 1);
+#pragma omp parallel num_threads(nt)
+  {
+#pragma omp for schedule(dynamic, 1)
+    for (std::size_t c = 0; c < K; ++c) {
+      const auto [lo, hi] = block_range(count, c, K);
+      counts[c + 1] = count_fn(lo, hi);
+    }
+#pragma omp single
+    {
+      counts[0] = 0;
+      for (std::size_t c = 0; c < K; ++c) counts[c + 1] += counts[c];
+      resize(counts[K]);
+    }
+#pragma omp for schedule(dynamic, 1)
+    for (std::size_t c = 0; c < K; ++c) {
+      const auto [lo, hi] = block_range(count, c, K);
+      emit(lo, hi, counts[c]);
+    }
+  }
+  return counts[K];
+}
+
 }  // namespace pulvis::dem

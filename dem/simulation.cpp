@@ -282,81 +282,124 @@ void Simulation::rebuild_neighbors() {
   phase_.rebuild_search +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  // Histories to carry over: contacts with a force or a pending dashpot term. Intact bonds, and
-  // broken ones whose spheres still overlap (they keep acting as contacts from u_ref), exclude
-  // their pair from the contact list; broken bonds that are apart are dropped.
-  struct Hist {
-    Key key;
-    Vec3 fs;
-    double fn, fv;
+  // Histories to carry over: contacts with a force or a pending dashpot term (compacted in
+  // blocks: the same list for any thread count). Intact bonds, and broken ones whose spheres
+  // still overlap (they keep acting as contacts from u_ref), exclude their pair from the
+  // contact list; broken bonds that are apart are dropped. The buffers are kept (members).
+  const auto has_history = [](const Contact& c) {
+    return c.fn != 0 || c.fv != 0 || !c.fs.isZero(0.0);
   };
-  std::vector<Hist> hist;
-  for (const auto& c : contacts_)
-    if (c.fn != 0 || c.fv != 0 || !c.fs.isZero(0.0))
-      hist.push_back({key_of(c.i, c.j, c.k), c.fs, c.fn, c.fv});
-  std::vector<Key> bonded;
+  const auto keep_bond = [&](const Bond& b) {
+    if (b.intact || b.fv != 0) return true;
+    Vec3 r = p_.x[b.j] - p_.x[b.i];
+    if (cell_) r += cell_->shift(b.k);
+    const double rs = p_.radius[b.i] + p_.radius[b.j];
+    return r.squaredNorm() < rs * rs;
+  };
+  // ~4096 records per thread before a parallel region pays.
+  const auto threads_for = [&](std::size_t items) {
+    return std::clamp(int(items / 4096), 1, threads_);
+  };
+  std::vector<Contact>& hist = hist_;
+  compact_in_blocks(
+      threads_for(contacts_.size()), contacts_.size(), compact_counts_,
+      [&](std::size_t lo, std::size_t hi) {
+        return std::size_t(std::count_if(contacts_.begin() + std::ptrdiff_t(lo),
+                                         contacts_.begin() + std::ptrdiff_t(hi), has_history));
+      },
+      [&](std::size_t m) { hist.resize(m); },
+      [&](std::size_t lo, std::size_t hi, std::size_t d) {
+        for (std::size_t q = lo; q < hi; ++q)
+          if (has_history(contacts_[q])) hist[d++] = contacts_[q];
+      });
+  std::vector<Key>& bonded = bonded_;
+  // Bonds: serial and in place, and the bonds before the first dropped one are not copied (most
+  // rebuilds drop few). A parallel compaction has to copy every bond into a second list (a Bond
+  // is ~190 bytes): measured slower at 2 threads on the agglomerate bench (~230 us against
+  // ~110 us a rebuild), the bonds' cache lines being shared out between the cores anyway.
+  bonded.clear();
   std::size_t kept = 0;
-  for (const auto& b : bonds_) {
-    bool keep = b.intact || b.fv != 0;
-    if (!keep) {
-      Vec3 r = p_.x[b.j] - p_.x[b.i];
-      if (cell_) r += cell_->shift(b.k);
-      const double rs = p_.radius[b.i] + p_.radius[b.j];
-      keep = r.squaredNorm() < rs * rs;
-    }
-    if (!keep) continue;
+  for (std::size_t q = 0; q < bonds_.size(); ++q) {
+    const Bond& b = bonds_[q];
+    if (!keep_bond(b)) continue;
     bonded.push_back(key_of(b.i, b.j, b.k));
-    bonds_[kept++] = b;
+    if (kept != q) bonds_[kept] = b;
+    ++kept;
   }
   bonds_.resize(kept);
   // Both come out of the previous list in key order unless wrapping changed an image offset.
-  const auto hist_less = [](const Hist& a, const Hist& b) { return a.key < b.key; };
+  const auto hist_less = [](const Contact& a, const Contact& b) {
+    return key_of(a.i, a.j, a.k) < key_of(b.i, b.j, b.k);
+  };
   if (!std::is_sorted(hist.begin(), hist.end(), hist_less))
     std::sort(hist.begin(), hist.end(), hist_less);
   if (!std::is_sorted(bonded.begin(), bonded.end())) std::sort(bonded.begin(), bonded.end());
 
-  // New contacts: every listed pair that is not a bond, with its carried-over history. Each
-  // thread merges a contiguous block of the (sorted) pair list; blocks are joined in order, so
-  // the contact list does not depend on the thread count.
+  // New contacts: every listed pair that is not a bond, with its carried-over history.
   const auto& pairs = nlist_.pairs();
   const double E = mat_.young_Pa;
-  auto make_contacts = [&](std::size_t lo, std::size_t hi, std::vector<Contact>& dst) {
+  // Calls take(q, h) for each pair q of [lo, hi) that is not a bond, h its carried-over history
+  // (nullptr if none), merging the sorted pairs with the sorted bond keys and histories.
+  auto for_each_contact = [&](std::size_t lo, std::size_t hi, auto&& take) {
     if (lo >= hi) return;
     const Key first = key_of(pairs[lo].i, pairs[lo].j, pairs[lo].k);
     std::size_t ib =
         std::size_t(std::lower_bound(bonded.begin(), bonded.end(), first) - bonded.begin());
     std::size_t ih = std::size_t(
-        std::lower_bound(hist.begin(), hist.end(), Hist{first, Vec3::Zero(), 0, 0}, hist_less) -
+        std::lower_bound(hist.begin(), hist.end(), first,
+                         [](const Contact& h, const Key& k) { return key_of(h.i, h.j, h.k) < k; }) -
         hist.begin());
     for (std::size_t q = lo; q < hi; ++q) {
       const NeighborPair& pr = pairs[q];
       const Key key = key_of(pr.i, pr.j, pr.k);
       while (ib < bonded.size() && bonded[ib] < key) ++ib;
       if (ib < bonded.size() && bonded[ib] == key) continue;
-      Contact c;
-      c.i = pr.i;
-      c.j = pr.j;
-      c.k = pr.k;
-      const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
-      c.kn = normal_stiffness(E, Ri, E, Rj);
-      const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
-      c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
-      while (ih < hist.size() && hist[ih].key < key) ++ih;
-      if (ih < hist.size() && hist[ih].key == key) {
-        c.fs = hist[ih].fs;
-        c.fn = hist[ih].fn;
-        c.fv = hist[ih].fv;
-      }
-      dst.push_back(c);
+      while (ih < hist.size() && key_of(hist[ih].i, hist[ih].j, hist[ih].k) < key) ++ih;
+      const bool carried = ih < hist.size() && key_of(hist[ih].i, hist[ih].j, hist[ih].k) == key;
+      take(pr, carried ? &hist[ih] : nullptr);
     }
   };
-  const int nt = std::clamp(int(pairs.size() / 16384), 1, threads_);
+  auto make_contact = [&](const NeighborPair& pr, const Contact* h) {
+    Contact c;
+    c.i = pr.i;
+    c.j = pr.j;
+    c.k = pr.k;
+    const double Ri = p_.radius[pr.i], Rj = p_.radius[pr.j];
+    c.kn = normal_stiffness(E, Ri, E, Rj);
+    const double mi = p_.mass[pr.i], mj = p_.mass[pr.j];
+    c.cn = viscous_coefficient(beta_, mi * mj / (mi + mj), c.kn);
+    if (h) {
+      c.fs = h->fs;
+      c.fn = h->fn;
+      c.fv = h->fv;
+    }
+    return c;
+  };
+  // At most one contact per pair: room for half as many again, so that a growing list (bonds
+  // breaking) is not reallocated, and its fresh pages touched, rebuild after rebuild.
+  if (contacts_.capacity() < pairs.size()) contacts_.reserve(pairs.size() + pairs.size() / 2);
+  const int nt = threads_for(pairs.size());
   if (nt == 1) {
     contacts_.clear();
-    make_contacts(0, pairs.size(), contacts_);
+    for_each_contact(0, pairs.size(), [&](const NeighborPair& pr, const Contact* h) {
+      contacts_.push_back(make_contact(pr, h));
+    });
   } else {
-    // Blocks of the pair list taken by the threads as they come free, joined in block order.
-    fill_in_blocks(nt, pairs.size(), contact_parts_, contacts_, make_contacts);
+    // Blocks of the (sorted) pair list: counted, then written straight into place by the
+    // threads as they come free (no per-thread lists to copy: contacts_ is written once).
+    compact_in_blocks(
+        nt, pairs.size(), compact_counts_,
+        [&](std::size_t lo, std::size_t hi) {
+          std::size_t m = 0;
+          for_each_contact(lo, hi, [&](const NeighborPair&, const Contact*) { ++m; });
+          return m;
+        },
+        [&](std::size_t m) { contacts_.resize(m); },
+        [&](std::size_t lo, std::size_t hi, std::size_t d) {
+          for_each_contact(lo, hi, [&](const NeighborPair& pr, const Contact* h) {
+            contacts_[d++] = make_contact(pr, h);
+          });
+        });
   }
   n_at_build_ = p_.size();
   need_rebuild_ = false;

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -222,7 +223,12 @@ class Simulation {
 
   std::vector<Bond> bonds_;
   std::vector<Contact> contacts_;
-  std::vector<std::vector<Contact>> contact_parts_;  // rebuild buffers per thread (kept)
+  // rebuild_neighbors' buffers (kept: no allocation per rebuild once warm): the contacts whose
+  // history carries over, the (i, j, k) keys of the bonds kept, the per-block counts of
+  // compact_in_blocks.
+  std::vector<Contact> hist_;
+  std::vector<std::tuple<std::int32_t, std::int32_t, int, int, int>> bonded_;
+  std::vector<std::size_t> compact_counts_;
   std::vector<BrokenBond> broken_;
   NeighborList nlist_;
   bool bonds_created_ = false;
