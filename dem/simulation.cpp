@@ -482,7 +482,8 @@ void Simulation::plan_chunks() {
     claims_size_ = std::size_t(K);
   }
   partial_.assign(std::size_t(K), std::array<double, 16>{});
-  plane_partial_.assign(planes_.size(), std::vector<std::array<double, 8>>(std::size_t(K)));
+  plane_partial_.resize(planes_.size());  // per plane, per block; no allocation once warm
+  for (auto& pp : plane_partial_) pp.assign(std::size_t(K), std::array<double, 8>{});
   chunks_valid_ = true;
 }
 
