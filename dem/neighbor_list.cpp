@@ -42,6 +42,8 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   if (n < 2) return;
   const double r_max = *std::max_element(radius.begin(), radius.end());
   const double cut_max = factor * 2.0 * r_max + extra_m;
+  // Fewer than ~1000 spheres per thread is not worth a parallel region.
+  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
 
   // Bin coordinates: fractional coordinates of H (periodic) or of the bounding box (open). In
   // both cases a bin's thickness across each axis is width/nb >= cut_max / reach.
@@ -54,10 +56,21 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
     to_unit = cell->H_inv();
     width = cell->perpendicular_widths_m();
   } else {
+    // Exact in any order (min and max), so the same box for any thread count.
     Vec3 lo = x[0], hi = x[0];
-    for (const auto& p : x) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+      Vec3 tlo = x[0], thi = x[0];
+#pragma omp for schedule(static) nowait
+      for (std::size_t p = 0; p < n; ++p) {
+        tlo = tlo.cwiseMin(x[p]);
+        thi = thi.cwiseMax(x[p]);
+      }
+#pragma omp critical(pulvis_find_pairs_box)
+      {
+        lo = lo.cwiseMin(tlo);
+        hi = hi.cwiseMax(thi);
+      }
     }
     const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(cut_max * 1e-3));
     origin = lo;
@@ -84,9 +97,12 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   const std::size_t nbins = std::size_t(nb[0]) * nb[1] * nb[2];
   std::vector<std::array<int, 3>>& bin_of = scratch.bin_of;
   std::vector<std::uint32_t>&start = scratch.start, &order = scratch.order, &fill = scratch.fill;
+  std::vector<std::uint32_t>& bin_index = scratch.bin_index;
   bin_of.resize(n);
+  bin_index.resize(n);
   start.assign(nbins + 1, 0);
   order.resize(n);
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static)
   for (std::size_t p = 0; p < n; ++p) {
     Vec3 s = to_unit * (x[p] - origin);
     for (int a = 0; a < 3; ++a) {
@@ -97,8 +113,10 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
       }
       bin_of[p][a] = std::clamp(int(s[a] * nb[a]), 0, nb[a] - 1);
     }
-    ++start[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0] + 1];
+    bin_index[p] =
+        std::uint32_t((std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]);
   }
+  for (std::size_t p = 0; p < n; ++p) ++start[bin_index[p] + 1];
   for (std::size_t b = 0; b < nbins; ++b) start[b + 1] += start[b];
   // The spheres in bin order, with their positions and radii alongside (the scan streams
   // through them instead of gathering x[j], radius[j]).
@@ -107,10 +125,9 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   {
     fill.assign(start.begin(), start.end() - 1);
     for (std::size_t p = 0; p < n; ++p) {
-      const std::uint32_t q =
-          fill[(std::size_t(bin_of[p][2]) * nb[1] + bin_of[p][1]) * nb[0] + bin_of[p][0]]++;
+      const std::uint32_t q = fill[bin_index[p]]++;
       order[q] = std::uint32_t(p);
-      binned[q] = {x[p], radius[p], wrap[p]};
+      binned[q] = {x[p], radius[p]};
     }
   }
 
@@ -137,7 +154,7 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
           Vec3i k = Vec3i::Zero();
           Vec3 r = bx[q].x - xi;
           if (cell) {
-            k = img - bx[q].wrap + wrap[i];
+            k = img - wrap[j] + wrap[i];
             r += cell->shift(k);
           }
           const double cut = factor * (ri + bx[q].r) + extra_m;
@@ -185,8 +202,6 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
       dst.insert(dst.end(), c, c + cnt);
     }
   };
-  // Fewer than ~1000 spheres per thread is not worth a parallel region.
-  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
   if (scratch.cand.size() < std::size_t(nt)) scratch.cand.resize(std::size_t(nt));
   if (nt == 1) {
     scan(0, n, out, scratch.cand[0]);

@@ -31,10 +31,10 @@ struct PairSearchScratch {
   std::vector<std::array<int, 3>> bin_of;
   std::vector<std::uint32_t> start, order, fill;
   std::vector<std::vector<NeighborPair>> part;  // per block (fill_in_blocks)
+  std::vector<std::uint32_t> bin_index;         // per sphere: its bin
   struct Binned {                               // a sphere in bin order
     Vec3 x;
     double r;
-    Vec3i wrap;
   };
   std::vector<Binned> binned;
   std::vector<std::vector<NeighborPair>> cand;  // per thread: one sphere's candidates
