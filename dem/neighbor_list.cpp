@@ -133,9 +133,11 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
 
   // Each thread scans a contiguous block of spheres i and the blocks are concatenated in
   // order, so the list (sorted by i, then j, k) is the same for every thread count.
-  // Sphere i's candidates j (the spheres of the bins around its own) are all written into
-  // `cand` and the count advances by the test (j > i and within the cutoff), without a branch
-  // per candidate; the few that stay are sorted by (j, k).
+  // Sphere i's pairs are gathered in `cand` and sorted by (j, k) (a handful). Open scenes:
+  // every candidate j (the spheres of the bins around i's) is written and the count advances by
+  // the test (j > i and within the cutoff), without a branch per candidate. Periodic scenes: a
+  // candidate costs more (its image), so the spheres up to i are skipped in each bin (listed in
+  // increasing order) and the distance test is a branch (measured faster on the fcc bench).
   auto scan = [&](std::size_t i_lo, std::size_t i_hi, std::vector<NeighborPair>& dst,
                   std::vector<NeighborPair>& cand) {
     const std::uint32_t* const ord = order.data();
@@ -145,21 +147,35 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
       const Vec3 xi = x[i];
       const double ri = radius[i];
       const std::uint32_t ui = std::uint32_t(i);
-      // Candidates q in [q0, q1) of one bin row, seen through image img (zero when open).
-      auto take = [&](std::uint32_t q0, std::uint32_t q1, const Vec3i& img) {
+      // Candidates q in [q0, q1) of one bin row, seen through image img (zero when open) whose
+      // shift is s_img: that of k when j has i's wrap (nearly always), computed otherwise.
+      auto take = [&](std::uint32_t q0, std::uint32_t q1, const Vec3i& img, const Vec3& s_img) {
         if (cnt + (q1 - q0) > cand.size()) cand.resize(cnt + (q1 - q0));
         NeighborPair* const c = cand.data();
+        if (!cell) {
+          for (std::uint32_t q = q0; q < q1; ++q) {
+            const std::uint32_t j = ord[q];
+            const Vec3 r = bx[q].x - xi;
+            const double cut = factor * (ri + bx[q].r) + extra_m;
+            c[cnt] = {std::int32_t(i), std::int32_t(j), Vec3i::Zero()};
+            cnt += std::size_t((j > ui) & (r.squaredNorm() < cut * cut));
+          }
+          return;
+        }
+        const Vec3i wi = wrap[i];
         for (std::uint32_t q = q0; q < q1; ++q) {
           const std::uint32_t j = ord[q];
-          Vec3i k = Vec3i::Zero();
+          Vec3i k = img;
           Vec3 r = bx[q].x - xi;
-          if (cell) {
-            k = img - wrap[j] + wrap[i];
+          if (wrap[j] == wi) {
+            r += s_img;
+          } else {
+            k = img - wrap[j] + wi;
             r += cell->shift(k);
           }
           const double cut = factor * (ri + bx[q].r) + extra_m;
-          c[cnt] = {std::int32_t(i), std::int32_t(j), k};
-          cnt += std::size_t((j > ui) & (r.squaredNorm() < cut * cut));
+          if (r.squaredNorm() < cut * cut)
+            c[cnt++] = {std::int32_t(i), std::int32_t(j), k};  // j > i
         }
       };
       if (!cell) {
@@ -167,10 +183,10 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
         const int x0 = std::max(bin_of[i][0] - 1, 0), x1 = std::min(bin_of[i][0] + 1, nb[0] - 1);
         for (int tz = std::max(bin_of[i][2] - 1, 0); tz <= std::min(bin_of[i][2] + 1, nb[2] - 1);
              ++tz)
-          for (int ty = std::max(bin_of[i][1] - 1, 0);
-               ty <= std::min(bin_of[i][1] + 1, nb[1] - 1); ++ty) {
+          for (int ty = std::max(bin_of[i][1] - 1, 0); ty <= std::min(bin_of[i][1] + 1, nb[1] - 1);
+               ++ty) {
             const std::size_t row = (std::size_t(tz) * nb[1] + ty) * nb[0];
-            take(start[row + x0], start[row + x1 + 1], Vec3i::Zero());
+            take(start[row + x0], start[row + x1 + 1], Vec3i::Zero(), Vec3::Zero());
           }
       } else {
         for (int oz = -reach[2]; oz <= reach[2]; ++oz)
@@ -185,7 +201,10 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
                 t[a] = ta - img[a] * nb[a];
               }
               const std::size_t b = (std::size_t(t[2]) * nb[1] + t[1]) * nb[0] + t[0];
-              take(start[b], start[b + 1], img);
+              // A bin lists its spheres in increasing order: skip those up to i.
+              std::uint32_t q0 = start[b];
+              while (q0 < start[b + 1] && ord[q0] <= ui) ++q0;
+              take(q0, start[b + 1], img, cell->shift(img));
             }
       }
       NeighborPair* const c = cand.data();
