@@ -299,27 +299,14 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
     return d2max > lim2;
   }
   const Vec3 hint = translation_hint_;
-  // Scalar reductions (not array sections): the loop stays in registers and vectorises.
-  double lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL,
-         hz = -HUGE_VAL;
   const Vec3* xp = x.data();
   const Vec3* xb = x_build_.data();
-#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) \
-    reduction(max                                                     \
-              : d2max, hx, hy, hz) reduction(min                      \
-                                             : lx, ly, lz)
-  for (std::ptrdiff_t p = 0; p < n; ++p) {
-    const double dx = xp[p][0] - xb[p][0], dy = xp[p][1] - xb[p][1], dz = xp[p][2] - xb[p][2];
-    const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
-    d2max = std::max(d2max, ex * ex + ey * ey + ez * ez);
-    lx = std::min(lx, dx);
-    ly = std::min(ly, dy);
-    lz = std::min(lz, dz);
-    hx = std::max(hx, dx);
-    hy = std::max(hy, dy);
-    hz = std::max(hz, dz);
-  }
-  return open_needs_rebuild(x, threads, {d2max, Vec3(lx, ly, lz), Vec3(hx, hy, hz)});
+  OpenFirstPassSum sum;
+#pragma omp declare reduction(first_pass:OpenFirstPassSum \
+                              : omp_out.merge(omp_in)) initializer(omp_priv = OpenFirstPassSum{})
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(first_pass : sum)
+  for (std::ptrdiff_t p = 0; p < n; ++p) sum.add(xp[p], xb[p], hint);
+  return open_needs_rebuild(x, threads, sum.result());
 }
 
 bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, int threads,

@@ -3,7 +3,9 @@
 // cell the bins are laid out in fractional coordinates of H, so a sheared or compressed cell is
 // searched exactly (Lees-Edwards through the deformed cell); PeriodicCell::reduce keeps H
 // compact at large strain.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -70,6 +72,35 @@ class NeighborList {
   struct OpenFirstPass {
     double d2max = 0;
     Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  };
+  /// The sums of that pass, sphere by sphere (add) and over blocks of spheres (merge: max and
+  /// min only, so the result does not depend on the blocks or their order).
+  struct OpenFirstPassSum {
+    double d2max = 0, lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL,
+           hz = -HUGE_VAL;
+    /// Sphere at x, at x_build when the list was built; hint = translation_hint().
+    void add(const Vec3& x, const Vec3& x_build, const Vec3& hint) {
+      // Scalars, not Vec3 min/max: the loops that call this stay in registers and vectorise.
+      const double dx = x[0] - x_build[0], dy = x[1] - x_build[1], dz = x[2] - x_build[2];
+      const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
+      d2max = std::max(d2max, ex * ex + ey * ey + ez * ez);
+      lx = std::min(lx, dx);
+      ly = std::min(ly, dy);
+      lz = std::min(lz, dz);
+      hx = std::max(hx, dx);
+      hy = std::max(hy, dy);
+      hz = std::max(hz, dz);
+    }
+    void merge(const OpenFirstPassSum& o) {
+      d2max = std::max(d2max, o.d2max);
+      lx = std::min(lx, o.lx);
+      ly = std::min(ly, o.ly);
+      lz = std::min(lz, o.lz);
+      hx = std::max(hx, o.hx);
+      hy = std::max(hy, o.hy);
+      hz = std::max(hz, o.hz);
+    }
+    OpenFirstPass result() const { return {d2max, Vec3(lx, ly, lz), Vec3(hx, hy, hz)}; }
   };
   /// needs_rebuild with that pass supplied for these x (open scenes; same answer, same hint).
   bool needs_rebuild(const std::vector<Vec3>& x, int threads, const OpenFirstPass& first);

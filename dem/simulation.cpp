@@ -857,20 +857,9 @@ void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)
   // The skin check's first pass (NeighborList::needs_rebuild, open scenes), the same arithmetic.
   const Vec3* const xb = Track ? nlist_.x_build().data() : nullptr;
   const Vec3 hint = Track ? nlist_.translation_hint() : Vec3::Zero();
-  double d2max = 0, lx = HUGE_VAL, ly = HUGE_VAL, lz = HUGE_VAL, hx = -HUGE_VAL, hy = -HUGE_VAL,
-         hz = -HUGE_VAL;
+  NeighborList::OpenFirstPassSum pass;
   auto track = [&](std::ptrdiff_t p, const Vec3& x) {
-    if constexpr (Track) {
-      const double dx = x[0] - xb[p][0], dy = x[1] - xb[p][1], dz = x[2] - xb[p][2];
-      const double ex = dx - hint[0], ey = dy - hint[1], ez = dz - hint[2];
-      d2max = std::max(d2max, ex * ex + ey * ey + ez * ez);
-      lx = std::min(lx, dx);
-      ly = std::min(ly, dy);
-      lz = std::min(lz, dz);
-      hx = std::max(hx, dx);
-      hy = std::max(hy, dy);
-      hz = std::max(hz, dz);
-    }
+    if constexpr (Track) pass.add(x, xb[p], hint);
   };
   for (std::ptrdiff_t p = s0; p < s1; ++p) {
     Vec3& x = p_.x[p];
@@ -910,22 +899,21 @@ void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)
     x += v * dt;
     track(p, x);
   }
-  partial_[std::size_t(slot)] = {kin, damp, fixed_w, d2max, lx, ly, lz, hx, hy, hz};
+  partial_[std::size_t(slot)] = {kin,     damp,    fixed_w, pass.d2max, pass.lx,
+                                 pass.ly, pass.lz, pass.hx, pass.hy,    pass.hz};
 }
 
 void Simulation::finish_integrate() {
   const double dt = dt_run_;
   double kin = 0, damp = 0, fixed_w = 0;
-  NeighborList::OpenFirstPass pass{0, Vec3::Constant(HUGE_VAL), Vec3::Constant(-HUGE_VAL)};
+  NeighborList::OpenFirstPassSum pass;
   for (const auto& a : partial_) {
     kin += a[0];
     damp += a[1];
     fixed_w += a[2];
-    pass.d2max = std::max(pass.d2max, a[3]);
-    pass.lo = pass.lo.cwiseMin(Vec3(a[4], a[5], a[6]));
-    pass.hi = pass.hi.cwiseMax(Vec3(a[7], a[8], a[9]));
+    pass.merge({a[3], a[4], a[5], a[6], a[7], a[8], a[9]});
   }
-  skin_pass_ = pass;  // meaningful when the blocks tracked (see step)
+  skin_pass_ = pass.result();  // meaningful when the blocks tracked (see step)
   book_.kinetic = kin;
   book_.damping_dissipated += damp;
   book_.work_by_fixed += fixed_w;
