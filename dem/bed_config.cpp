@@ -129,8 +129,8 @@ BedSpec read_bed_config(const TomlDoc& doc, const FidelityDefaults* preset,
   }
   if (const auto& r = run_table) {
     r->check_keys({"damping", "dt_safety", "threads", "seed", "servo_every", "samples"});
-    s.damping = r->get_double_or("damping", s.damping);
-    s.dt_safety = r->get_double_or("dt_safety", s.dt_safety);
+    s.damping = read_damping(*r, s.damping);
+    s.dt_safety = read_dt_safety(*r, s.dt_safety);
     s.threads = read_int(*r, "threads", 1, 1, 1024);
     s.seed = read_seed(*r, "seed", 1);
     s.servo_every = read_int(*r, "servo_every", s.servo_every, 1, 100000);

@@ -26,22 +26,6 @@ int read_threads(const TomlTable& t, const std::string& key) {
   return static_cast<int>(n);
 }
 
-// [run] dt_safety, else FALLBACK: MODEL §1.6, Δt = f_s·Δt_P (dt_safety_in_range).
-double read_dt_safety(const TomlTable& run, double fallback) {
-  const double f = run.get_double_or("dt_safety", fallback);
-  if (!dt_safety_in_range(f))
-    run.fail("dt_safety", format_number(f),
-             "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
-  return f;
-}
-
-// [run] damping (Cundall's local damping, MODEL §1.6), else FALLBACK.
-double read_damping(const TomlTable& run, double fallback) {
-  const double d = run.get_double_or("damping", fallback);
-  if (!(d >= 0 && d < 1)) run.fail("damping", format_number(d), "in [0, 1)");
-  return d;
-}
-
 void read_brazilian_run(const TomlTable& root, BrazilianSpec& s) {
   auto run = root.optional_table("run");
   if (!run) return;
@@ -52,6 +36,20 @@ void read_brazilian_run(const TomlTable& root, BrazilianSpec& s) {
 }
 
 }  // namespace
+
+double read_dt_safety(const TomlTable& run, double fallback) {
+  const double f = run.get_double_or("dt_safety", fallback);
+  if (!dt_safety_in_range(f))
+    run.fail("dt_safety", format_number(f),
+             "a safety factor in (0, 1] (larger steps are unstable, MODEL.md 1.6)");
+  return f;
+}
+
+double read_damping(const TomlTable& run, double fallback) {
+  const double d = run.get_double_or("damping", fallback);
+  if (!(d >= 0 && d < 1)) run.fail("damping", format_number(d), "in [0, 1)");
+  return d;
+}
 
 void SphereRadius::record(FidelityRecord& rec, const std::string& table) const {
   if (preset_has_across)
@@ -220,8 +218,9 @@ ImpactSpec read_impact_scene(const TomlDoc& doc, const FidelityDefaults* preset,
     s.agglomerate.seed = read_seed(ag, "seed", 1);
     // At least ~3 spheres across, else there is no agglomerate to break.
     if (s.agglomerate.diameter_m < 6 * s.agglomerate.sphere_radius_m)
-      ag.fail("diameter_mm", format_number(s.agglomerate.diameter_m * 1e3),
-              ">= 3 sphere diameters (" + format_number(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
+      ag.fail(
+          "diameter_mm", format_number(s.agglomerate.diameter_m * 1e3),
+          ">= 3 sphere diameters (" + format_number(6e3 * s.agglomerate.sphere_radius_m) + " mm)");
   }
   if (ag.has("packing_cache_dir"))
     s.agglomerate.packing_cache_dir = ag.resolve_path(ag.get_string("packing_cache_dir"));
@@ -358,7 +357,8 @@ BrazilianCalibrationSpec read_brazilian_config(const TomlDoc& doc,
   }
   c.quasi_static_tolerance = b.get_double_or("quasi_static_tolerance", c.quasi_static_tolerance);
   if (!(c.quasi_static_tolerance > 0 && c.quasi_static_tolerance < 1))
-    b.fail("quasi_static_tolerance", format_number(c.quasi_static_tolerance), "a fraction in (0, 1)");
+    b.fail("quasi_static_tolerance", format_number(c.quasi_static_tolerance),
+           "a fraction in (0, 1)");
   c.quasi_static_check = b.optional_bool("quasi_static_check").value_or(c.quasi_static_check);
   c.seed = read_seed(b, "seed", c.seed);
   s.stop_force_fraction = b.get_double_or("stop_force_fraction", s.stop_force_fraction);

@@ -42,6 +42,13 @@ struct SphereRadius {
   /// or from the config, when the preset has spheres_across; nothing otherwise.
   void record(FidelityRecord& rec, const std::string& table) const;
 };
+/// RUN's dt_safety (MODEL §1.6: Δt = f_s·Δt_P), else FALLBACK; outside (0, 1] an InputError on
+/// RUN's dt_safety. One reader for every [run] table (impact, Brazilian, campaign, bed).
+double read_dt_safety(const pulvis::TomlTable& run, double fallback);
+/// RUN's damping (Cundall's local damping, MODEL §1.6), else FALLBACK; outside [0, 1) an
+/// InputError on RUN's damping.
+double read_damping(const pulvis::TomlTable& run, double fallback);
+
 /// T's keys before SIZE is known: "either sphere_radius_um or spheres_across, not both" (an
 /// InputError on spheres_across) and sphere_radius_um > 0. read_sphere_radius checks them too.
 void check_sphere_radius_keys(const pulvis::TomlTable& t);

@@ -16,8 +16,8 @@
 #include "common/toml_util.hpp"
 #include "dem/bed.hpp"
 #include "dem/bed_config.hpp"
-#include "tests/test_tmp.hpp"
 #include "tests/input_error_of.hpp"
+#include "tests/test_tmp.hpp"
 
 using namespace pulvis;
 using namespace pulvis::dem;
@@ -167,7 +167,7 @@ TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at l
     s.feed = {{0.7e-3, 1.0}};
     s.agglomerates = 10;
     s.confining_stress_Pa = 5e4;
-    s.confine_max_strain = 3;   // room to reach the 5 % tolerance from the dilute start
+    s.confine_max_strain = 3;  // room to reach the 5 % tolerance from the dilute start
     s.prep_strain_rate_1_s = 2000;
     s.samples = 10;
     s.seed = seed;
@@ -193,11 +193,13 @@ TEST_CASE("bed: breakage per unit strain does not depend on the strain rate at l
         p += -r.samples[q].stress_Pa.trace() / 3 / double(r.samples.size() - 1);
       }
       broken[k].push_back(double(r.broken_tension + r.broken_shear + r.broken_moment));
-      WARN("seed " << seed << ", " << r.spheres << " spheres, rate " << rates[k]
-                   << " 1/s: mean I " << I << ", mean p " << p << " Pa, bonds broken "
-                   << broken[k].back() << " in " << r.steps << " steps");
-      if (k < 2) CHECK(I < 3e-3);
-      else CHECK(I > 0.1);
+      WARN("seed " << seed << ", " << r.spheres << " spheres, rate " << rates[k] << " 1/s: mean I "
+                   << I << ", mean p " << p << " Pa, bonds broken " << broken[k].back() << " in "
+                   << r.steps << " steps");
+      if (k < 2)
+        CHECK(I < 3e-3);
+      else
+        CHECK(I > 0.1);
     }
   }
   std::filesystem::remove_all(dir);
@@ -473,4 +475,35 @@ TEST_CASE("bed config: the sphere size keys' errors", "[bed][scene_config]") {
   p.spheres_across = 1e6;
   CHECK(bed_error(bed_doc(""), &p).key() == "agglomerates.sphere_radius_um");
   CHECK(bed_error(bed_doc("sphere_radius_um = 0.5")).key() == "agglomerates.sphere_radius_um");
+}
+
+TEST_CASE("bed config: [run] dt_safety and damping are read as every other [run] reads them",
+          "[bed][scene_config]") {
+  // The bed's [run] goes through the impact scene's readers: an out-of-range value is refused
+  // where it is read, with the same key and expectation as there (MODEL.md 1.6 for the step).
+  const auto with_run = [](const std::string& run) {
+    return parse_toml(kBedMaterial +
+                          "[agglomerates]\nspheres_across = 6\n[feed]\nsizes_mm = [0.8, 0.6]\n"
+                          "[loading]\nmode = "
+                          "\"compression\"\nstrain_rate_1_s = 100\nend_strain = 0.5\n[run]\n" +
+                          run + "\n",
+                      "bed.toml");
+  };
+  const struct {
+    const char* run;
+    const char* key;
+    const char* expected;
+  } cases[] = {
+      {"dt_safety = 1.5", "run.dt_safety", "in (0, 1] (larger steps are unstable, MODEL.md 1.6)"},
+      {"dt_safety = 0", "run.dt_safety", "in (0, 1] (larger steps are unstable, MODEL.md 1.6)"},
+      {"damping = 1.0", "run.damping", "in [0, 1)"},
+      {"damping = -0.1", "run.damping", "in [0, 1)"}};
+  for (const auto& c : cases) {
+    const InputError e = bed_error(with_run(c.run));
+    INFO(c.run << ": " << e.what());
+    CHECK(e.file() == "bed.toml");
+    CHECK(e.key() == c.key);
+    CHECK_THAT(e.what(), Catch::Matchers::Contains(c.expected));
+  }
+  CHECK(read_bed_config(with_run("dt_safety = 1.0\ndamping = 0")).dt_safety == 1.0);
 }
