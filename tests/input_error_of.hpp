@@ -17,4 +17,12 @@ std::optional<pulvis::InputError> input_error_of(Fn&& read) {
   return std::nullopt;
 }
 
+/// The same, with a read that succeeds as an InputError whose expectation is "(accepted)": for
+/// tests that check the key and message of each of many inputs, accepted ones included.
+template <class Fn>
+pulvis::InputError input_error_or_accepted(Fn&& read) {
+  return input_error_of(std::forward<Fn>(read))
+      .value_or(pulvis::InputError("", "", "", "(accepted)"));
+}
+
 }  // namespace pulvis::test

@@ -410,8 +410,7 @@ end_strain = 0.5
                     "bed.toml");
 }
 InputError bed_error(const TomlDoc& doc, const FidelityDefaults* preset = nullptr) {
-  return pulvis::test::input_error_of([&] { read_bed_config(doc, preset); })
-      .value_or(InputError("", "", "", "(accepted)"));
+  return pulvis::test::input_error_or_accepted([&] { read_bed_config(doc, preset); });
 }
 }  // namespace
 

@@ -192,8 +192,7 @@ ImpactSpec read_agglomerate(const std::string& lines, const FidelityDefaults* pr
                            preset, rec);
 }
 InputError agglomerate_error(const std::string& lines, const FidelityDefaults* preset = nullptr) {
-  return pulvis::test::input_error_of([&] { read_agglomerate(lines, preset); })
-      .value_or(InputError("", "", "", "(accepted)"));
+  return pulvis::test::input_error_or_accepted([&] { read_agglomerate(lines, preset); });
 }
 }  // namespace
 
