@@ -481,7 +481,7 @@ void Simulation::plan_chunks() {
     claims_ = std::make_unique<Claim[]>(std::size_t(K));
     claims_size_ = std::size_t(K);
   }
-  partial_.assign(std::size_t(K), std::array<double, 16>{});
+  partial_.assign(std::size_t(K), BlockSums{});
   plane_partial_.resize(planes_.size());  // per plane, per block; no allocation once warm
   for (auto& pp : plane_partial_) pp.assign(std::size_t(K), std::array<double, 8>{});
   chunks_valid_ = true;
@@ -899,19 +899,18 @@ void Simulation::integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1)
     x += v * dt;
     track(p, x);
   }
-  partial_[std::size_t(slot)] = {kin,     damp,    fixed_w, pass.d2max, pass.lx,
-                                 pass.ly, pass.lz, pass.hx, pass.hy,    pass.hz};
+  partial_[std::size_t(slot)] = {kin, damp, fixed_w, pass};
 }
 
 void Simulation::finish_integrate() {
   const double dt = dt_run_;
   double kin = 0, damp = 0, fixed_w = 0;
   NeighborList::OpenFirstPassSum pass;
-  for (const auto& a : partial_) {
-    kin += a[0];
-    damp += a[1];
-    fixed_w += a[2];
-    pass.merge({a[3], a[4], a[5], a[6], a[7], a[8], a[9]});
+  for (const BlockSums& a : partial_) {
+    kin += a.kinetic;
+    damp += a.damping;
+    fixed_w += a.fixed_work;
+    pass.merge(a.skin_pass);
   }
   skin_pass_ = pass.result();  // meaningful when the blocks tracked (see step)
   book_.kinetic = kin;

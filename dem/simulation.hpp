@@ -195,7 +195,7 @@ class Simulation {
   template <bool Moments, bool Friction, bool Viscous, bool Deform>
   void compute_forces(const SphereBlockFn& after);
   /// Track: also the neighbour list's first skin-check pass over the moved spheres (open
-  /// scenes; partial_[slot][3..9], combined by finish_integrate into skin_pass_).
+  /// scenes; partial_[slot].skin_pass, combined by finish_integrate into skin_pass_).
   template <bool Cundall, bool Deform, bool Track>
   void integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1);
   void finish_integrate();  ///< energy sums in block order, planes and cell move
@@ -283,8 +283,12 @@ class Simulation {
   std::size_t claims_size_ = 0;
   std::int64_t claim_stamp_ = 0;
   int chunks_per_thread_ = 4;
-  bool chunks_valid_ = false;                    // false whenever the bond or contact list changes
-  std::vector<std::array<double, 16>> partial_;  // per sphere block: sums of the particle loops
+  bool chunks_valid_ = false;  // false whenever the bond or contact list changes
+  struct BlockSums {           // per sphere block: sums of the integration, added in block order
+    double kinetic = 0, damping = 0, fixed_work = 0;
+    NeighborList::OpenFirstPassSum skin_pass;  // open scenes (integrate_block<..., true>)
+  };
+  std::vector<BlockSums> partial_;
   // Open scenes: the skin check's first pass over the positions the last step left, computed
   // in its integration; valid until anything else may have moved a sphere.
   NeighborList::OpenFirstPass skin_pass_;
