@@ -23,6 +23,12 @@ inline int floor_div(int a, int n) {
   return a >= 0 ? a / n : -((-a + n - 1) / n);
 }
 
+/// Threads for a loop over n spheres: fewer than ~1000 spheres per thread is not worth a
+/// parallel region.
+inline int threads_for_spheres(std::size_t n, int threads) {
+  return std::clamp(int(n / 1024), 1, std::max(threads, 1));
+}
+
 }  // namespace
 
 std::vector<NeighborPair> find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
@@ -42,8 +48,7 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   if (n < 2) return;
   const double r_max = *std::max_element(radius.begin(), radius.end());
   const double cut_max = factor * 2.0 * r_max + extra_m;
-  // Fewer than ~1000 spheres per thread is not worth a parallel region.
-  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  const int nt = threads_for_spheres(n, threads);
 
   // Bin coordinates: fractional coordinates of H (periodic) or of the bounding box (open). In
   // both cases a bin's thickness across each axis is width/nb >= cut_max / reach.
@@ -287,7 +292,7 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, const PeriodicCell*
   // cells keep c = 0: positions are wrapped at rebuilds only, and a rebuild every skin/2 of
   // drift keeps them near the cell.
   const std::ptrdiff_t n = std::ptrdiff_t(x.size());
-  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  const int nt = threads_for_spheres(std::size_t(n), threads);
   auto delta = [&](std::ptrdiff_t p) -> Vec3 {
     return cell ? Vec3(x[p] - A * x_build_[p]) : Vec3(x[p] - x_build_[p]);
   };
@@ -319,7 +324,7 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x, int threads,
 bool NeighborList::open_needs_rebuild(const std::vector<Vec3>& x, int threads,
                                       const OpenFirstPass& first) {
   const std::ptrdiff_t n = std::ptrdiff_t(x.size());
-  const int nt = std::clamp(int(n / 1024), 1, std::max(threads, 1));
+  const int nt = threads_for_spheres(std::size_t(n), threads);
   const double lim2 = 0.25 * skin_m_ * skin_m_;
   const Vec3 c = 0.5 * (first.lo + first.hi);
   translation_hint_ = c;
