@@ -97,8 +97,7 @@ void write_kernels_h5(const fs::path& file, const Kernels& k) {
     f.set_attr("/", "f_mat_x_w_min_correlation", p.correlation);
     f.set_attr("/", "neg_log_likelihood", p.neg_log_likelihood);
     f.set_attr("/", "x_w_min_at_bound", std::int64_t{p.x_w_min_at_bound ? 1 : 0});
-    f.set_attr("/", "standard_errors_available",
-               std::int64_t{p.standard_errors_available ? 1 : 0});
+    f.set_attr("/", "standard_errors_available", std::int64_t{p.standard_errors_available ? 1 : 0});
     f.set_attr("/", "separated", std::int64_t{p.separated ? 1 : 0});
     f.set_attr("/", "separation_unbroken_x_w", p.separated ? p.separation_unbroken_x_w : kNaN);
     f.set_attr("/", "separation_broken_x_w", p.separated ? p.separation_broken_x_w : kNaN);
@@ -190,22 +189,21 @@ Kernels read_kernels(const fs::path& file) {
   // The Hessian of a separated fit means nothing (breakage_probability.hpp): its SEs and
   // correlation are NaN, also those of a file whose writer stored the optimizer's finite ones.
   if (p.separated) p.f_mat_se = p.x_w_min_se = p.correlation = kNaN;
-  if (p.separated && !(p.separation_unbroken_x_w >= 0 &&
-                       p.separation_broken_x_w >= p.separation_unbroken_x_w))
-    throw InputError(name, "separation_unbroken_x_w / separation_broken_x_w",
-                     format_number(p.separation_unbroken_x_w) + " / " +
-                         format_number(p.separation_broken_x_w),
-                     "0 <= unbroken <= broken when separated = 1");
+  if (p.separated &&
+      !(p.separation_unbroken_x_w >= 0 && p.separation_broken_x_w >= p.separation_unbroken_x_w))
+    throw InputError(
+        name, "separation_unbroken_x_w / separation_broken_x_w",
+        format_number(p.separation_unbroken_x_w) + " / " + format_number(p.separation_broken_x_w),
+        "0 <= unbroken <= broken when separated = 1");
   const bool se_finite = std::isfinite(p.f_mat_se) && std::isfinite(p.x_w_min_se);
   p.standard_errors_available = f.has_attr("/", "standard_errors_available")
                                     ? f.attr_int("/", "standard_errors_available") != 0
                                     : se_finite && !p.separated;
   if (p.standard_errors_available != (se_finite && !p.separated))
     throw InputError(name, "standard_errors_available",
-                     std::string(p.standard_errors_available ? "1" : "0") + " with f_mat_se = " +
-                         format_number(p.f_mat_se) + ", x_w_min_se = " +
-                         format_number(p.x_w_min_se) + ", separated = " +
-                         (p.separated ? "1" : "0"),
+                     std::string(p.standard_errors_available ? "1" : "0") +
+                         " with f_mat_se = " + format_number(p.f_mat_se) + ", x_w_min_se = " +
+                         format_number(p.x_w_min_se) + ", separated = " + (p.separated ? "1" : "0"),
                      "1 exactly when both standard errors are finite and separated = 0");
   p.trials = static_cast<std::size_t>(f.attr_int("/", "trials"));
   k.jk.A = f.attr_double("/", "A");
@@ -301,6 +299,17 @@ Kernels read_kernels(const fs::path& file) {
   return k;
 }
 
+namespace {
+/// A standard error in the summary's header lines: "n/a" when the fit has none (NaN: outcomes
+/// separated, or the information matrix singular), instead of "nan".
+std::string se_text(double se) {
+  if (!std::isfinite(se)) return "n/a";
+  std::ostringstream s;
+  s << std::setprecision(8) << se;
+  return s.str();
+}
+}  // namespace
+
 void write_kernels_summary(const fs::path& file, const Kernels& k) {
   write_file_atomically(file, [&](std::ostream& out) {
     const auto& p = k.probability;
@@ -317,15 +326,16 @@ void write_kernels_summary(const fs::path& file, const Kernels& k) {
         out << (line.rfind("# material:", 0) == 0 ? line : "# material: " + line) << '\n';
     }
     out << "# P(x, W_m) = 1 - exp(-f_Mat x (W_m - x_w_min/x)) (MODEL.md 2): f_mat_kg_per_J_m = "
-        << p.f_mat_kg_per_J_m << " (se " << p.f_mat_se << ", 95% " << p.f_mat_ci_low << " .. "
-        << p.f_mat_ci_high << "), x_w_min_J_m_per_kg = " << p.x_w_min_J_m_per_kg << " (se "
-        << p.x_w_min_se << ", 95% " << p.x_w_min_ci_low << " .. " << p.x_w_min_ci_high << ")"
-        << (p.x_w_min_at_bound ? ", at the bound 0" : "") << '\n';
+        << p.f_mat_kg_per_J_m << " (se " << se_text(p.f_mat_se) << ", 95% " << p.f_mat_ci_low
+        << " .. " << p.f_mat_ci_high << "), x_w_min_J_m_per_kg = " << p.x_w_min_J_m_per_kg
+        << " (se " << se_text(p.x_w_min_se) << ", 95% " << p.x_w_min_ci_low << " .. "
+        << p.x_w_min_ci_high << ")" << (p.x_w_min_at_bound ? ", at the bound 0" : "") << '\n';
     out << "# standard_errors_available = " << (p.standard_errors_available ? 1 : 0);
     if (!p.standard_errors_available) out << " (" << standard_errors_note(p) << ")";
     out << '\n';
-    out << "# t10 = A (1 - exp(-b E_cs)), E_cs in kWh/t: A = " << k.jk.A << " (se " << k.jk.A_se
-        << "), b_per_kWh_per_t = " << k.jk.b_per_kWh_per_t << " (se " << k.jk.b_se << ")\n";
+    out << "# t10 = A (1 - exp(-b E_cs)), E_cs in kWh/t: A = " << k.jk.A << " (se "
+        << se_text(k.jk.A_se) << "), b_per_kWh_per_t = " << k.jk.b_per_kWh_per_t << " (se "
+        << se_text(k.jk.b_se) << ")\n";
     out << "# P_ci: Wilson 95 %; t10_mean over the broken impacts (empty: none broke)\n";
     out << "size_um,W_m_J_per_kg,E_kWh_per_t,n,broken,P,P_ci_low,P_ci_high,P_fit,t10_mean\n";
     for (std::size_t c = 0; c < k.cells.size(); ++c) {

@@ -385,6 +385,21 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
                                        "for f_Mat and x*W_m,min: f_Mat is unbounded above") !=
         std::string::npos);
   CHECK_FALSE(read_kernels(normal_h5).probability.separated);
+  // The header line of the fit gives no number where there is none: "se n/a", never "nan"
+  // (the normal fit's SEs are finite numbers).
+  for (const char* which : {"kink", "sep"}) {
+    const std::string text = summary_text(dir / which);
+    const std::string fit_line = text.substr(text.find("# P(x, W_m)"));
+    const std::string line = fit_line.substr(0, fit_line.find('\n'));
+    CHECK(line.find("f_mat_kg_per_J_m") != std::string::npos);
+    CHECK(line.find("(se n/a, 95%") != std::string::npos);
+    CHECK(line.find("nan") == std::string::npos);
+  }
+  {
+    const std::string text = summary_text(dir / "normal");
+    CHECK(text.find("(se n/a") == std::string::npos);
+    CHECK(text.find("f_mat_kg_per_J_m = ") != std::string::npos);
+  }
 
   // A file of an older writer, without the attribute: available iff the SEs are finite.
   set_se_flag(normal_h5, -1);
