@@ -7,6 +7,8 @@
 // --search-only: times the neighbour search (find_pairs, cutoff R_i + R_j + skin) alone on the
 // scene's initial positions, at 1 and 2 threads: searches per second, CPU time per search, pairs,
 // and the 2-thread speed-up.
+// --profile [--timeline N]: per-chunk and per-thread times of the force region, and what each
+// thread did in one region every N steps (bench/dem_scaling.sh measures the scaling itself).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -116,6 +118,12 @@ int main(int argc, char** argv) {
   app.add_flag("--profile", profile,
                "per-chunk and per-thread times of the force region (threads > 1): each chunk's "
                "time per interaction relative to the median chunk's of the same run");
+  std::size_t timeline_every = 0;
+  app.add_option("--timeline", timeline_every,
+                 "with --profile: print what each thread did in one force region every N steps "
+                 "(chunk c, sphere block b, waits, the end of its work; microseconds since the "
+                 "region began)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--chunks", chunks,
                  "interaction chunks per thread that the threads share out (default: the "
                  "engine's, 4)")
@@ -184,6 +192,11 @@ int main(int argc, char** argv) {
   if (skin_radii > 0) sim->set_skin(skin_radii * kR);
   if (chunks > 0) sim->set_chunks_per_thread(chunks);
   sim->set_force_profile(profile);
+  if (timeline_every > 0 && !profile) {
+    std::fprintf(stderr, "dem_bench: --timeline needs --profile\n");
+    return 2;
+  }
+  sim->set_force_timeline(timeline_every);
   if (search_only) {
     const Particles& ps = std::as_const(*sim).particles();
     double mean_r = 0;
@@ -235,6 +248,20 @@ int main(int argc, char** argv) {
     for (std::size_t t = 0; t < fp.threads.size(); ++t)
       std::printf("thread %zu: chunks %.3f s, sphere blocks %.3f s, waiting for chunks %.3f s\n", t,
                   fp.threads[t].chunks_s, fp.threads[t].blocks_s, fp.threads[t].wait_s);
+    // One line per thread and recorded step: c3 171.5-222.7 = chunk 3 ran from 171.5 to
+    // 222.7 us after the region began; b = sphere block, w = waited for a block's chunks.
+    for (const auto& st : fp.timeline)
+      for (int t = 0; t < threads; ++t) {
+        std::printf("timeline step %zu thread %d (us):", st.step, t);
+        for (const auto& e : st.events) {
+          if (e.thread != t) continue;
+          if (e.kind == Simulation::ForceProfile::Event::done)
+            std::printf(" done %.1f", e.end_us);
+          else
+            std::printf(" %c%d %.1f-%.1f", char(e.kind), e.index, e.begin_us, e.end_us);
+        }
+        std::printf("\n");
+      }
   }
   return 0;
 }

@@ -661,9 +661,18 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     };
     const std::int64_t stamp = ++claim_stamp_;
     const bool prof = profile_on_;
+    // This step's timeline (profile only, one force region in timeline_every_): each thread
+    // collects its events and hands them over at the end; they are merged after the region.
+    const bool tl = prof && timeline_every_ > 0 && profile_steps_ % timeline_every_ == 0;
     if (prof) {
       profile_.chunks.resize(std::max(profile_.chunks.size(), std::size_t(K)));
       profile_.threads.resize(std::max(profile_.threads.size(), std::size_t(nt)));
+      ++profile_steps_;
+    }
+    using Event = ForceProfile::Event;
+    if (tl) {
+      timeline_parts_.resize(std::size_t(nt));
+      for (auto& part : timeline_parts_) part.clear();
     }
     using Clock = std::chrono::steady_clock;
     const auto secs = [](Clock::time_point a, Clock::time_point b) {
@@ -675,15 +684,22 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     const auto claim_block = [&](int b) {
       return claims_[std::size_t(b)].block.exchange(stamp, std::memory_order_relaxed) != stamp;
     };
+    const auto fork = prof ? Clock::now() : Clock::time_point{};
 #pragma omp parallel num_threads(nt)
     {
       const int tid = omp_get_thread_num();
       double chunk_s = 0, block_s = 0, wait_s = 0;  // profile only
+      std::vector<Event> mine;  // this thread's events (its own vector: no shared header)
+      const auto mark = [&](Event::Kind kind, int index, Clock::time_point a, Clock::time_point e) {
+        if (tl) mine.push_back({tid, kind, index, 1e6 * secs(fork, a), 1e6 * secs(fork, e)});
+      };
       const auto block = [&](int b) {
         const auto a = prof ? Clock::now() : Clock::time_point{};
         finish_block(tid, b);
         if (prof) {
-          const double t = secs(a, Clock::now());
+          const auto end = Clock::now();
+          mark(Event::block, b, a, end);
+          const double t = secs(a, end);
           block_s += t;
           auto& e = profile_.chunks[std::size_t(b)];  // one thread per block and step
           e.block_seconds += t;
@@ -694,7 +710,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         const auto a = prof ? Clock::now() : Clock::time_point{};
         run_chunk(c);
         if (prof) {
-          const double t = secs(a, Clock::now());
+          const auto end = Clock::now();
+          mark(Event::chunk, c, a, end);
+          const double t = secs(a, end);
           chunk_s += t;
           auto& e = profile_.chunks[std::size_t(c)];  // written by the one thread that ran it
           e.seconds += t;
@@ -730,8 +748,17 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
               std::this_thread::yield();
             }
           }
-        if (prof) wait_s += secs(a, Clock::now());
+        if (prof) {
+          const auto end = Clock::now();
+          if (end - a > std::chrono::nanoseconds(100)) mark(Event::wait, b, a, end);
+          wait_s += secs(a, end);
+        }
         if (claim_block(b)) block(b);
+      }
+      if (tl) {
+        const auto now = Clock::now();
+        mark(Event::done, 0, now, now);
+        timeline_parts_[std::size_t(tid)].swap(mine);
       }
       if (prof) {
         auto& th = profile_.threads[std::size_t(tid)];
@@ -740,6 +767,14 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         th.wait_s += wait_s;
       }
     }
+  }
+  if (!timeline_parts_.empty() && !timeline_parts_[0].empty()) {
+    std::vector<ForceProfile::Event> all;
+    for (auto& part : timeline_parts_) {
+      all.insert(all.end(), part.begin(), part.end());
+      part.clear();
+    }
+    profile_.timeline.push_back({steps_, std::move(all)});
   }
   for (const Chunk& ch : chunks_) {
     book_.friction_dissipated += ch.friction_J;

@@ -172,8 +172,28 @@ class Simulation {
     };
     std::vector<ChunkTimes> chunks;
     std::vector<ThreadTimes> threads;
+    /// What one thread did in one force region, in microseconds since the region was entered:
+    /// ran chunk `index`, finished sphere block `index`, waited for the chunks block `index`
+    /// needs (waits over 0.1 us), or left its work (`done`, begin = end).
+    struct Event {
+      enum Kind : char { chunk = 'c', block = 'b', wait = 'w', done = 'x' };
+      int thread = 0;
+      Kind kind = chunk;
+      int index = 0;
+      double begin_us = 0, end_us = 0;
+    };
+    /// Force regions recorded with set_force_timeline(every): the step's number and its events,
+    /// thread by thread, each thread's in its order.
+    struct Timeline {
+      std::size_t step = 0;
+      std::vector<Event> events;
+    };
+    std::vector<Timeline> timeline;
   };
   void set_force_profile(bool on) { profile_on_ = on; }
+  /// With the profile on and threads > 1, also record the timeline of one force region in
+  /// `every` (0: none): where each thread's time goes within a step.
+  void set_force_timeline(std::size_t every) { timeline_every_ = every; }
   const ForceProfile& force_profile() const { return profile_; }
 
   // ---- checkpoints (dem/checkpoint.cpp) ----
@@ -298,6 +318,8 @@ class Simulation {
   PhaseSeconds phase_;
   bool profile_on_ = false;
   ForceProfile profile_;
+  std::size_t timeline_every_ = 0, profile_steps_ = 0;            // force regions profiled so far
+  std::vector<std::vector<ForceProfile::Event>> timeline_parts_;  // per thread, one region
 };
 
 }  // namespace pulvis::dem

@@ -329,6 +329,50 @@ TEST_CASE("every force chunk and sphere block runs exactly once per step",
   CHECK(interactions == r1 + r2);
 }
 
+// The timeline is a record of that protocol: in each recorded region every chunk and every sphere
+// block appears exactly once, each thread ends once, and a thread's events follow one another
+// without overlapping (one thread does one thing at a time), and a block begins after its chunk.
+TEST_CASE("the force timeline records each chunk and block once, in order per thread",
+          "[dem][reproducibility]") {
+  Simulation s = impact_scene(8.0, 0.7, 3);
+  s.set_force_profile(true);
+  s.set_force_timeline(2);  // steps 0, 2, 4
+  for (int k = 0; k < 5; ++k) s.step();
+  const auto& tl = s.force_profile().timeline;
+  REQUIRE(tl.size() == 3);
+  using Event = Simulation::ForceProfile::Event;
+  for (std::size_t r = 0; r < tl.size(); ++r) {
+    CHECK(tl[r].step == 2 * r);
+    std::vector<int> chunk_runs(12, 0), block_runs(12, 0), done(3, 0);
+    std::vector<double> chunk_end(12, -1), last_end(3, 0);
+    for (const Event& e : tl[r].events) {
+      REQUIRE(e.thread >= 0);
+      REQUIRE(e.thread < 3);
+      CHECK(e.begin_us <= e.end_us);
+      CHECK(e.begin_us >= last_end[std::size_t(e.thread)]);  // after the thread's previous event
+      last_end[std::size_t(e.thread)] = e.end_us;
+      if (e.kind == Event::done) {
+        ++done[std::size_t(e.thread)];
+        continue;
+      }
+      REQUIRE(e.index >= 0);
+      REQUIRE(e.index < 12);
+      if (e.kind == Event::chunk) {
+        ++chunk_runs[std::size_t(e.index)];
+        chunk_end[std::size_t(e.index)] = e.end_us;
+      }
+      if (e.kind == Event::block) ++block_runs[std::size_t(e.index)];
+    }
+    // A block begins after its own chunk has ended (it needs that chunk's forces), whichever
+    // threads ran them: all times count from the same instant.
+    for (const Event& e : tl[r].events)
+      if (e.kind == Event::block) CHECK(chunk_end[std::size_t(e.index)] <= e.begin_us);
+    CHECK(chunk_runs == std::vector<int>(12, 1));
+    CHECK(block_runs == std::vector<int>(12, 1));
+    CHECK(done == std::vector<int>(3, 1));
+  }
+}
+
 TEST_CASE("unstable time steps and oversized spheres are refused", "[dem][refusal]") {
   Particles p;
   p.add_sphere(Vec3::Zero(), kR, kRho);
