@@ -670,10 +670,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       ++profile_steps_;
     }
     using Event = ForceProfile::Event;
-    if (tl) {
-      timeline_parts_.resize(std::size_t(nt));
-      for (auto& part : timeline_parts_) part.clear();
-    }
+    std::vector<std::vector<Event>> parts(tl ? std::size_t(nt) : 0);  // per thread
     using Clock = std::chrono::steady_clock;
     const auto secs = [](Clock::time_point a, Clock::time_point b) {
       return std::chrono::duration<double>(b - a).count();
@@ -758,7 +755,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       if (tl) {
         const auto now = Clock::now();
         mark(Event::done, 0, now, now);
-        timeline_parts_[std::size_t(tid)].swap(mine);
+        parts[std::size_t(tid)].swap(mine);
       }
       if (prof) {
         auto& th = profile_.threads[std::size_t(tid)];
@@ -767,14 +764,11 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         th.wait_s += wait_s;
       }
     }
-  }
-  if (!timeline_parts_.empty() && !timeline_parts_[0].empty()) {
-    std::vector<ForceProfile::Event> all;
-    for (auto& part : timeline_parts_) {
-      all.insert(all.end(), part.begin(), part.end());
-      part.clear();
+    if (tl) {
+      std::vector<Event> all;
+      for (const auto& part : parts) all.insert(all.end(), part.begin(), part.end());
+      profile_.timeline.push_back({steps_, std::move(all)});
     }
-    profile_.timeline.push_back({steps_, std::move(all)});
   }
   for (const Chunk& ch : chunks_) {
     book_.friction_dissipated += ch.friction_J;

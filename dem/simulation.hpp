@@ -318,8 +318,7 @@ class Simulation {
   PhaseSeconds phase_;
   bool profile_on_ = false;
   ForceProfile profile_;
-  std::size_t timeline_every_ = 0, profile_steps_ = 0;            // force regions profiled so far
-  std::vector<std::vector<ForceProfile::Event>> timeline_parts_;  // per thread, one region
+  std::size_t timeline_every_ = 0, profile_steps_ = 0;  // force regions profiled so far
 };
 
 }  // namespace pulvis::dem
