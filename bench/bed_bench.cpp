@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "dem/bed.hpp"
 
 using namespace pulvis::dem;
@@ -37,7 +38,7 @@ int main(int argc, char** argv) {
     app.add_option("--steps", steps, "loading steps timed per thread count");
     app.add_option("--threads", threads, "thread counts to time");
     app.add_option("--loading", loading, "shear | compression | shear_servo");
-    CLI11_PARSE(app, argc, argv);
+    if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
     const double R = 100e-6;
     const auto t0 = std::chrono::steady_clock::now();
@@ -107,9 +108,10 @@ int main(int argc, char** argv) {
     if (rate.count(1))
       for (const auto& [nt, w_c] : rate)
         if (nt > 1 && rate[1].first > 0 && rate[1].second > 0)
-          std::printf("# %d threads / 1 thread: wall speed-up %.2f, CPU efficiency %.2f "
-                      "(1 = no parallel overhead)\n",
-                      nt, w_c.first / rate[1].first, w_c.second / rate[1].second);
+          std::printf(
+              "# %d threads / 1 thread: wall speed-up %.2f, CPU efficiency %.2f "
+              "(1 = no parallel overhead)\n",
+              nt, w_c.first / rate[1].first, w_c.second / rate[1].second);
     return 0;
   });
 }

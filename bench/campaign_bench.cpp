@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "common/toml_util.hpp"
 #include "coupling/campaign.hpp"
 #include "coupling/campaign_config.hpp"
@@ -36,7 +37,7 @@ int main(int argc, char** argv) {
     app.add_option("--energy", energy, "impact energy W_m [J/kg]");
     app.add_option("--impacts", impacts, "impacts per timed run (repeats of one cell)");
     app.add_option("--out", out, "scratch folder");
-    CLI11_PARSE(app, argc, argv);
+    if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
     CampaignConfig base = read_campaign_config(load_toml(config));
     std::printf(

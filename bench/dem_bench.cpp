@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/cli_parse.hpp"
 #include "dem/neighbor_list.hpp"
 #include "dem/packing.hpp"
 #include "dem/simulation.hpp"
@@ -135,7 +136,7 @@ int main(int argc, char** argv) {
                "(cutoff R_i + R_j + skin) instead of running the scene");
   app.add_option("--searches", searches, "searches per thread count with --search-only")
       ->check(CLI::PositiveNumber);
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
   Material mat = bench_material();
   std::optional<Simulation> sim;

@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "common/cli_parse.hpp"
 #include "dem/simulation.hpp"
 
 using namespace pulvis::dem;
@@ -143,7 +144,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--scene", scene_name, "bonded_fcc | sparse_pairs | contact_fcc")
       ->check(CLI::IsMember({"bonded_fcc", "sparse_pairs", "contact_fcc"}));
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
   const SceneKind scene = scene_name == "sparse_pairs"  ? SceneKind::sparse_pairs
                           : scene_name == "contact_fcc" ? SceneKind::contact_fcc
                                                         : SceneKind::bonded_fcc;

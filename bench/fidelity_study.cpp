@@ -34,6 +34,7 @@
 
 #include "common/atomic_file.hpp"
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "common/toml_util.hpp"
 #include "common/version.hpp"
 #include "coupling/campaign.hpp"
@@ -303,7 +304,7 @@ int main(int argc, char** argv) {
     app.add_option("--res-mid", ro.W_mid, "resolution mode: energy W_m [J/kg] of P_mid");
     app.add_option("--scale-check", ro.scale_check,
                    "resolution mode: repeat this spheres-across row at 2x diameter and 2x R");
-    CLI11_PARSE(app, argc, argv);
+    if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
     std::vector<Setting> settings;
     const bool ref_is_preset = reference != "custom";

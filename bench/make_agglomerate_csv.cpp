@@ -11,6 +11,7 @@
 #include <numbers>
 
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "common/error.hpp"
 #include "dem/packing.hpp"
 
@@ -35,7 +36,7 @@ int main(int argc, char** argv) {
     app.add_option("--source-out", source_out, "also write the source packing CSV (with box)");
     app.add_option("--tile", tile, "periodic copies of the generated packing per axis")
         ->check(CLI::Range(1, 8));
-    CLI11_PARSE(app, argc, argv);
+    if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
     // A periodic packing tiles seamlessly: TILE³ copies of a generated packing of N_box/TILE³
     // spheres make the source (compressing 9200 spheres to rest takes ~10× longer than 1200).

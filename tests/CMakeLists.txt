@@ -27,6 +27,10 @@ add_test(NAME "tests: concurrent test processes share no scratch"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/concurrent_scratch.sh $<TARGET_FILE:test_coupling> 4
                  "[#test_campaign],[#test_campaign_kernels],[#test_kernels]")
 
+# The bench programs' command lines: --help 0, bad options 2 (common/cli_parse.hpp).
+add_test(NAME "bench: command lines"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_cli.sh $<TARGET_FILE_DIR:dem_bench>)
+
 # Layering: dem knows nothing of pbm, pbm nothing of dem.
 add_test(NAME "layering: dem and pbm independent"
          COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering ${PROJECT_SOURCE_DIR})

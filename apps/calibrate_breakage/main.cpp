@@ -3,6 +3,7 @@
 
 #include "apps/calibrate_breakage/commands.hpp"
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "common/version.hpp"
 
 int main(int argc, char** argv) {
@@ -15,12 +16,7 @@ int main(int argc, char** argv) {
     pulvis::apps::register_brazilian(app, run);
     pulvis::apps::register_campaign(app, run);
     pulvis::apps::register_bed(app, run);
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-      int code = app.exit(e);
-      return code == 0 ? 0 : 2;
-    }
+    if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
     return run ? run() : 2;
   });
 }
