@@ -8,6 +8,8 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:?usage: run_peers.sh BUILD_DIR [LAMMPS_STEPS] [YADE_STEPS]}
+[ -d "$build" ] || { echo "run_peers: BUILD_DIR $build is not a directory" >&2; exit 2; }
+build=$(cd "$build" && pwd)  # absolute: the script works from BUILD_DIR/peers
 lmp_steps=${2:-1000}
 yade_steps=${3:-2000}
 out="$build/peers"
@@ -34,8 +36,13 @@ if command -v yade >/dev/null; then
     "$build/bench/make_agglomerate_csv" --out "$csv" --source-out "$out/source_9200.csv" \
       --spheres 4000 --cache-dir "$out/packing_cache"
   fi
-  PULVIS_AGGLOMERATE_CSV="$csv" PULVIS_STEPS="$yade_steps" OMP_NUM_THREADS=1 \
-    yade -j1 -n -x "$here/yade_agglomerate.py" 2>/dev/null | grep '^peer=' | tee yade_agglomerate.log
+  # Yade's own chatter goes to yade_agglomerate.err; a run without a result line says so and
+  # points there (it once printed nothing at all when its output went to /dev/null).
+  if ! PULVIS_AGGLOMERATE_CSV="$csv" PULVIS_STEPS="$yade_steps" OMP_NUM_THREADS=1 \
+    yade -j1 -n -x "$here/yade_agglomerate.py" 2>yade_agglomerate.err | grep '^peer=' |
+    tee yade_agglomerate.log; then
+    echo "peer=yade_agglomerate failed: no result line; see $out/yade_agglomerate.err" >&2
+  fi
 else
   echo "peer=yade_agglomerate skipped: yade not found" >&2
 fi
