@@ -107,7 +107,8 @@ Stressing read_stressing(const TomlTable& t) {
   Stressing s;
   if (model == "direct") {
     t.check_keys({"model", "frequency_per_s", "energies_J_per_kg", "weights",
-                  "mean_energy_J_per_kg", "spread_sigma_ln", "energy_points", "impacts_per_event"});
+                  "mean_energy_J_per_kg", "spread_sigma_ln", "energy_points", "impacts_per_event",
+                  "energy_utilisation"});
     const double nu = t.non_negative("frequency_per_s", t.get_double("frequency_per_s"));
     if (t.has("energies_J_per_kg")) {
       if (t.has("mean_energy_J_per_kg"))
@@ -140,7 +141,7 @@ Stressing read_stressing(const TomlTable& t) {
     t.check_keys({"model", "table_rpm", "rollers", "grinding_force_kN", "roller_radius_m",
                   "roller_width_m", "track_radius_m", "bed_depth_mm", "bed_compression_mm",
                   "bed_bulk_density_kg_m3", "holdup_kg", "spread_sigma_ln", "energy_points",
-                  "impacts_per_event"});
+                  "impacts_per_event", "energy_utilisation"});
     VerticalSpindleStressing v;
     v.table_rpm = t.positive("table_rpm", t.get_double("table_rpm"));
     const long long rollers = t.get_int("rollers");
@@ -167,6 +168,16 @@ Stressing read_stressing(const TomlTable& t) {
     if (points < 1 || points > 1000) t.fail("energy_points", std::to_string(points), "1 .. 1000");
     v.energy_points = static_cast<int>(points);
     s = stressing_from_vertical_spindle(v);
+  }
+  // The fraction of each event's energy a particle takes as impact-equivalent energy (docs/
+  // kernels.md §4.3): 1 keeps the derivation's (an upper bound for a bed), smaller values model
+  // what the bed loses to friction and rearrangement. Not derived: a calibration knob.
+  const double eta = t.positive("energy_utilisation", t.get_double_or("energy_utilisation", 1.0));
+  if (eta > 1) t.fail("energy_utilisation", format_number(eta), "a fraction in (0, 1]");
+  if (eta != 1) {
+    for (double& W : s.W_J_per_kg) W *= eta;
+    s.description +=
+        "; energy utilisation " + format_number(eta) + " (energies x " + format_number(eta) + ")";
   }
   s.impacts_per_event = t.positive("impacts_per_event", t.get_double_or("impacts_per_event", 1.0));
   validate_stressing(s);

@@ -70,7 +70,8 @@ Stressing stressing_from_vertical_spindle(const VerticalSpindleStressing& v,
 ///   model = "vertical_spindle": table_rpm, rollers, grinding_force_kN, roller_radius_m,
 ///           roller_width_m, track_radius_m, bed_depth_mm, bed_compression_mm,
 ///           bed_bulk_density_kg_m3, holdup_kg, spread_sigma_ln (0.5), energy_points (9).
-///   impacts_per_event (1) in both.
+///   impacts_per_event (1) and energy_utilisation (1; in (0, 1]: every W_e is multiplied by it)
+///   in both.
 /// Every bad value is an InputError naming the file and dotted key.
 Stressing read_stressing(const TomlTable& t);
 

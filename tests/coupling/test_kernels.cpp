@@ -187,6 +187,46 @@ TEST_CASE("The [stressing] table is read and checked") {
   }
 }
 
+// energy_utilisation multiplies every event energy, in both models: checked against the energies
+// the same table gives without it (direct: the listed ones; vertical spindle: the hand case's
+// F·δ/m_bed = 874.832 J/kg above, whose log-normal nodes are scaled to that mean exactly).
+TEST_CASE("[stressing] energy_utilisation scales the event energies and is checked") {
+  const std::string direct =
+      "[stressing]\nmodel = \"direct\"\nfrequency_per_s = 2\nenergies_J_per_kg = [20, 60, 200]\n"
+      "weights = [0.5, 0.3, 0.2]\n";
+  const std::string spindle =
+      "[stressing]\nmodel = \"vertical_spindle\"\ntable_rpm = 30\nrollers = 3\n"
+      "grinding_force_kN = 200\nroller_radius_m = 0.8\nroller_width_m = 0.4\n"
+      "track_radius_m = 1.0\nbed_depth_mm = 40\nbed_compression_mm = 5\n"
+      "bed_bulk_density_kg_m3 = 800\nholdup_kg = 200\n";
+  auto read = [](const std::string& text) {
+    auto doc = pulvis::parse_toml(text, "mill.toml");
+    return read_stressing(pulvis::TomlTable::root(doc).table("stressing"));
+  };
+  const auto d = read(direct + "energy_utilisation = 0.5\n");
+  CHECK(d.W_J_per_kg == std::vector<double>{10, 30, 100});  // halves are exact in binary
+  CHECK(d.weight == read(direct).weight);
+  CHECK(d.frequency_per_s == 2);
+  const auto plain = read(spindle), quarter = read(spindle + "energy_utilisation = 0.25\n");
+  REQUIRE(quarter.W_J_per_kg.size() == plain.W_J_per_kg.size());
+  double mean = 0;
+  for (std::size_t e = 0; e < quarter.W_J_per_kg.size(); ++e) {
+    CHECK(quarter.W_J_per_kg[e] == 0.25 * plain.W_J_per_kg[e]);  // a power of 2: exact
+    mean += quarter.weight[e] * quarter.W_J_per_kg[e];
+  }
+  CHECK(mean == Approx(0.25 * 874.832).epsilon(1e-6));  // the hand case's 6 digits
+  CHECK(quarter.frequency_per_s == plain.frequency_per_s);
+  CHECK(quarter.description.find("energy utilisation 0.25") != std::string::npos);
+  for (const char* bad : {"0", "-0.1", "1.5", "nan"}) {
+    try {
+      (void)read(direct + "energy_utilisation = " + bad + "\n");
+      FAIL("energy_utilisation = " << bad << " accepted");
+    } catch (const pulvis::InputError& e) {
+      CHECK(std::string(e.what()).find("stressing.energy_utilisation") != std::string::npos);
+    }
+  }
+}
+
 TEST_CASE("kernels.h5 round trip; truncated file, missing attribute and another grid are errors") {
   const auto grid = pulvis::pbm::SizeGrid::geometric(8e-3, std::sqrt(2.0), 16);
   auto k = build_kernels(synthetic_outcomes(77), grid);
@@ -288,9 +328,8 @@ namespace {
 // Root attribute standard_errors_available of FILE, or -1 when it is absent.
 std::int64_t se_flag_in(const fs::path& file) {
   const auto f = pulvis::H5File::open_read(file.string());
-  return f.has_attr("/", "standard_errors_available")
-             ? f.attr_int("/", "standard_errors_available")
-             : -1;
+  return f.has_attr("/", "standard_errors_available") ? f.attr_int("/", "standard_errors_available")
+                                                      : -1;
 }
 // Rewrites the flag of FILE with raw HDF5 calls: absent (VALUE < 0, a file of an older writer)
 // or VALUE.
@@ -301,8 +340,8 @@ void set_se_flag(const fs::path& file, std::int64_t value) {
     REQUIRE(H5Adelete(f, "standard_errors_available") >= 0);
   if (value >= 0) {
     const hid_t space = H5Screate(H5S_SCALAR);
-    const hid_t a =
-        H5Acreate2(f, "standard_errors_available", H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t a = H5Acreate2(f, "standard_errors_available", H5T_NATIVE_INT64, space, H5P_DEFAULT,
+                               H5P_DEFAULT);
     REQUIRE(a >= 0);
     REQUIRE(H5Awrite(a, H5T_NATIVE_INT64, &value) >= 0);
     H5Aclose(a);
@@ -381,9 +420,9 @@ TEST_CASE("kernels.h5 flags whether the probability fit has standard errors, old
   CHECK(sep_read.separated);
   CHECK(std::isinf(sep_read.f_mat_ci_high));
   CHECK(standard_errors_note(sep_read) == standard_errors_note(sep.probability));
-  CHECK(summary_text(dir / "sep").find("\n# standard_errors_available = 0 (no standard errors "
-                                       "for f_Mat and x*W_m,min: f_Mat is unbounded above") !=
-        std::string::npos);
+  CHECK(summary_text(dir / "sep")
+            .find("\n# standard_errors_available = 0 (no standard errors "
+                  "for f_Mat and x*W_m,min: f_Mat is unbounded above") != std::string::npos);
   CHECK_FALSE(read_kernels(normal_h5).probability.separated);
   // The header line of the fit gives no number where there is none: "se n/a", never "nan"
   // (the normal fit's SEs are finite numbers).
