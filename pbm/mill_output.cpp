@@ -1,4 +1,3 @@
-#include "common/json.hpp"
 #include "pbm/mill_output.hpp"
 
 #include <unistd.h>
@@ -13,6 +12,7 @@
 #include "common/atomic_file.hpp"
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
+#include "common/json.hpp"
 #include "common/toml_util.hpp"
 
 namespace pulvis::pbm {
@@ -138,8 +138,9 @@ void write_result_h5(const fs::path& path, const MillConfig& cfg, const Kernels&
   });
 }
 
-void write_run_json(const fs::path& path, const MillConfig& cfg, const MillResult& r,
-                    const RunInfo& info, const std::optional<std::string>& measured_path) {
+void write_run_json(const fs::path& path, const MillConfig& cfg, const Kernels& k,
+                    const MillResult& r, const RunInfo& info,
+                    const std::optional<std::string>& measured_path) {
   write_file_atomically(path, [&](std::ostream& o) {
     o << "{\n";
     o << "  \"program\": \"" << json_escape(info.program) << "\",\n";
@@ -148,6 +149,7 @@ void write_run_json(const fs::path& path, const MillConfig& cfg, const MillResul
     o << "  \"config_path\": \"" << json_escape(cfg.file) << "\",\n";
     o << "  \"config_text\": \"" << json_escape(cfg.text) << "\",\n";
     o << "  \"mill_type\": \"" << mill_type_name(cfg.type) << "\",\n";
+    o << "  \"kernels_origin\": \"" << json_escape(k.origin) << "\",\n";
     o << "  \"fidelity\": \"" << json_escape(cfg.fidelity_note) << "\",\n";
     o << "  \"classes\": " << cfg.grid.size() << ",\n";
     o << "  \"rtol\": " << num(cfg.solver.rtol) << ",\n";
@@ -249,8 +251,8 @@ std::string comparison_report(const PsdComparison& c, const std::string& measure
   s << "comparison with " << measured_file << " (" << c.sieve_m.size() << " sieves):\n";
   s << "    sieve (um)   measured (% passing)   model (% passing)   model - measured (points)\n";
   for (std::size_t k = 0; k < c.sieve_m.size(); ++k)
-    s << std::setw(14) << c.sieve_m[k] / kUm << std::setw(23) << c.measured_pct[k]
-      << std::setw(20) << c.model_pct[k] << std::setw(28) << c.diff_pct[k] << '\n';
+    s << std::setw(14) << c.sieve_m[k] / kUm << std::setw(23) << c.measured_pct[k] << std::setw(20)
+      << c.model_pct[k] << std::setw(28) << c.diff_pct[k] << '\n';
   s << "  RMSE                 " << c.rmse_pct << " percentage points\n";
   s << "  largest deviation    " << c.max_diff_signed_pct << " points at "
     << c.max_diff_size_m / kUm << " um (model - measured)\n";

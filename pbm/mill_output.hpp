@@ -40,9 +40,12 @@ void write_result_h5(const std::filesystem::path& path, const MillConfig& cfg, c
                      const std::optional<PsdComparison>& comparison,
                      const std::optional<MeasuredPsd>& measured);
 
-/// run.json: program, version, command line, config path and text, mill type, scalars.
-void write_run_json(const std::filesystem::path& path, const MillConfig& cfg, const MillResult& r,
-                    const RunInfo& info, const std::optional<std::string>& measured_path);
+/// run.json: program, version, command line, config path and text, mill type, kernels_origin
+/// (where S and b came from: the config's forms, or campaign kernels with their stressing),
+/// scalars.
+void write_run_json(const std::filesystem::path& path, const MillConfig& cfg, const Kernels& k,
+                    const MillResult& r, const RunInfo& info,
+                    const std::optional<std::string>& measured_path);
 
 /// compare.csv: size_um,measured_pct,model_pct,diff_pct.
 void write_compare_csv(const std::filesystem::path& path, const PsdComparison& c);

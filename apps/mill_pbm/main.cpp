@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
     ensure_directory(dir);
     write_psd_csv(dir / "psd.csv", cfg.grid, result);
     write_result_h5(dir / "result.h5", cfg, kernels, result, info, comparison, measured);
-    write_run_json(dir / "run.json", cfg, result, info,
+    write_run_json(dir / "run.json", cfg, kernels, result, info,
                    measured ? std::optional<std::string>(compare_path) : std::nullopt);
 
     std::cout << "mill_pbm " << pulvis::version << ": " << cfg.file << " ("

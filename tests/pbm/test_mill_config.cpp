@@ -10,6 +10,7 @@
 
 #include "common/error.hpp"
 #include "common/h5_file.hpp"
+#include "common/json.hpp"
 #include "pbm/mill_config.hpp"
 #include "pbm/mill_output.hpp"
 #include "pbm/mill_run.hpp"
@@ -171,7 +172,7 @@ TEST_CASE("outputs: psd.csv rows, result.h5 data and provenance, run.json") {
   RunInfo info{"mill_pbm", "test-version", "mill_pbm three.toml"};
   write_psd_csv(dir / "psd.csv", cfg.grid, r);
   write_result_h5(dir / "result.h5", cfg, *cfg.kernels, r, info, std::nullopt, std::nullopt);
-  write_run_json(dir / "run.json", cfg, r, info, std::nullopt);
+  write_run_json(dir / "run.json", cfg, *cfg.kernels, r, info, std::nullopt);
 
   std::ifstream in(dir / "psd.csv");
   std::string line;
@@ -215,5 +216,9 @@ TEST_CASE("outputs: psd.csv rows, result.h5 data and provenance, run.json") {
   js << j.rdbuf();
   CHECK(js.str().find("\"version\": \"test-version\"") != std::string::npos);
   CHECK(js.str().find("\"config_text\": \"\\n[grid]\\ntop_size_um") != std::string::npos);
+  // Where S and b came from (here the config's own forms), as result.h5's kernels/origin.
+  CHECK(!cfg.kernels->origin.empty());
+  CHECK(js.str().find("\"kernels_origin\": \"" + pulvis::json_escape(cfg.kernels->origin) + "\"") !=
+        std::string::npos);
   fs::remove_all(dir);
 }
