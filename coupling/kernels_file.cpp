@@ -303,10 +303,7 @@ namespace {
 /// A standard error in the summary's header lines: "n/a" when the fit has none (NaN: outcomes
 /// separated, or the information matrix singular), instead of "nan".
 std::string se_text(double se) {
-  if (!std::isfinite(se)) return "n/a";
-  std::ostringstream s;
-  s << std::setprecision(8) << se;
-  return s.str();
+  return std::isfinite(se) ? format_number(se, 8) : "n/a";
 }
 }  // namespace
 

@@ -4,6 +4,8 @@
 # and nothing runs. Usage: bench_cli.sh BENCH_BIN_DIR
 set -euo pipefail
 dir=$1
+err=$(mktemp "${TMPDIR:-/tmp}/bench_cli.XXXXXX")
+trap 'rm -f "$err"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 for b in dem_bench bed_bench campaign_bench dem_features fidelity_study make_agglomerate_csv; do
   exe="$dir/$b"
@@ -20,11 +22,10 @@ done
 set +e
 "$dir/dem_bench" --threads 0 >/dev/null 2>&1
 rc=$?
-"$dir/dem_bench" --timeline 5 >/dev/null 2>"${TMPDIR:-/tmp}/bench_cli.$$"
+"$dir/dem_bench" --timeline 5 >/dev/null 2>"$err"
 rc2=$?
 set -e
 [ "$rc" -eq 2 ] || fail "dem_bench --threads 0: exit code $rc, expected 2"
 [ "$rc2" -eq 2 ] || fail "dem_bench --timeline without --profile: exit code $rc2, expected 2"
-grep -q "needs --profile" "${TMPDIR:-/tmp}/bench_cli.$$" || fail "dem_bench --timeline: no reason given"
-rm -f "${TMPDIR:-/tmp}/bench_cli.$$"
+grep -q "needs --profile" "$err" || fail "dem_bench --timeline: no reason given"
 echo "bench_cli: ok"
