@@ -103,6 +103,8 @@ int main(int argc, char** argv) {
   std::string packing_csv;
   double skin_radii = 0;
   int chunks = 0;
+  bool no_boundary_copies = false;
+  std::vector<double> run_weights;
   app.add_option("--scene", scene, "fcc | agglomerate")
       ->check(CLI::IsMember({"fcc", "agglomerate"}));
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
@@ -129,6 +131,15 @@ int main(int argc, char** argv) {
                  "interaction chunks per thread that the threads share out (default: the "
                  "engine's, 4)")
       ->check(CLI::PositiveNumber);
+  app.add_flag("--no-boundary-copies", no_boundary_copies,
+               "threads > 1: read the spheres of another thread's run in place instead of from "
+               "copies (Simulation::set_boundary_copies; same results)");
+  app.add_option("--run-weights", run_weights,
+                 "threads > 1: fixed relative speeds of the threads, one per thread (their runs of "
+                 "chunks in these proportions; Simulation::set_run_weights) instead of "
+                 "equal ones)")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber);
   bool search_only = false;
   std::size_t searches = 500;
   app.add_flag("--search-only", search_only,
@@ -138,6 +149,11 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
+  if (!run_weights.empty() && run_weights.size() != std::size_t(threads)) {
+    std::fprintf(stderr, "dem_bench: --run-weights needs one weight per thread (%d), got %zu\n",
+                 threads, run_weights.size());
+    return 2;
+  }
   Material mat = bench_material();
   std::optional<Simulation> sim;
   if (scene == "fcc") {
@@ -192,6 +208,8 @@ int main(int argc, char** argv) {
   sim->set_threads(threads);
   if (skin_radii > 0) sim->set_skin(skin_radii * kR);
   if (chunks > 0) sim->set_chunks_per_thread(chunks);
+  if (no_boundary_copies) sim->set_boundary_copies(false);
+  if (!run_weights.empty()) sim->set_run_weights(run_weights);
   sim->set_force_profile(profile);
   if (timeline_every > 0 && !profile) {
     std::fprintf(stderr, "dem_bench: --timeline needs --profile\n");

@@ -291,6 +291,7 @@ void Simulation::restore_state(const H5File& f, const std::string& g) {
   bonds_created_ = f.attr_int(g, "bonds_created") != 0;
   need_rebuild_ = f.attr_int(g, "need_rebuild") != 0;
   skin_pass_valid_ = false;  // the next check runs its own first pass over the restored x
+  mail_valid_ = false;       // and the next forces read the restored spheres, not copies
   n_at_build_ = static_cast<std::size_t>(f.attr_int(g, "n_at_build"));
   damping_ = f.attr_double(g, "damping");
   dt_ = f.attr_double(g, "dt_s");

@@ -61,6 +61,7 @@ void Simulation::set_velocity_gradient(const Mat3& L, bool adjust_velocities) {
   if (!cell_) throw std::logic_error("set_velocity_gradient: the scene has no periodic cell");
   if (!L.allFinite()) throw std::invalid_argument("set_velocity_gradient: L is not finite");
   if (adjust_velocities) {
+    mail_valid_ = false;  // velocities change: no boundary copies from the last step
     const Mat3 dL = L - cell_->velocity_gradient();
     double dke = 0;
     for (std::size_t p = 0; p < p_.size(); ++p) {
@@ -105,6 +106,14 @@ void Simulation::set_skin(double skin_m) {
 void Simulation::set_threads(int n) {
   if (n < 1) throw std::invalid_argument("set_threads: need at least one thread");
   threads_ = n;
+  chunks_valid_ = false;
+}
+
+void Simulation::set_run_weights(std::vector<double> weights) {
+  for (double w : weights)
+    if (!(w > 0) || !std::isfinite(w))
+      throw std::invalid_argument("set_run_weights: weights must be finite and > 0");
+  run_weights_ = std::move(weights);
   chunks_valid_ = false;
 }
 
@@ -473,6 +482,10 @@ void Simulation::plan_chunks() {
     if (K <= nt || total <= 3 * n) break;
     K = std::max(nt, K / 2);
   }
+  // Work per chunk, and the threads' runs of chunks.
+  for (Chunk& ch : chunks_) ch.work = double(work[std::size_t(ch.s1)] - work[std::size_t(ch.s0)]);
+  split_runs();
+  assign_runs();
   if (K > 1) {
     chunk_f_.resize(total);
     chunk_t_.resize(total);
@@ -487,20 +500,80 @@ void Simulation::plan_chunks() {
   chunks_valid_ = true;
 }
 
+void Simulation::assign_runs() {
+  const int nt = int(split_.size()) - 1;
+  const int K = int(chunks_.size());
+  // Boundary copies: a chunk's spill spheres beyond the last block of its run, and, per block,
+  // the hull of its spheres that such chunks read.
+  bool any_ghost = false;
+  for (Chunk& ch : chunks_) {
+    ch.g0 = ch.hi;
+    ch.m0 = ch.m1 = ch.s0;
+  }
+  for (int t = 0; t < nt && K > 1 && boundary_copies_; ++t) {
+    const int last = split_[std::size_t(t) + 1] - 1;
+    for (int c = split_[std::size_t(t)]; c <= last; ++c) {
+      Chunk& ch = chunks_[std::size_t(c)];
+      ch.g0 = std::clamp(chunks_[std::size_t(last)].s1, ch.s1, ch.hi);
+      if (ch.g0 == ch.hi) continue;
+      any_ghost = true;
+      for (Chunk& b : chunks_) {
+        const std::int32_t lo = std::max(b.s0, ch.g0), hi = std::min(b.s1, ch.hi);
+        if (lo >= hi) continue;
+        b.m0 = b.m0 == b.m1 ? lo : std::min(b.m0, lo);
+        b.m1 = std::max(b.m1, hi);
+      }
+    }
+  }
+  if (any_ghost) {
+    const std::size_t n = p_.size();
+    ghost_.resize(std::size_t(nt));
+    mail_x_.resize(n);
+    mail_v_.resize(n);
+    mail_w_.resize(n);
+  }
+  mail_valid_ = false;  // the mailbox holds the previous runs' ranges
+}
+
+void Simulation::split_runs() {
+  const int nt = threads_;
+  const int K = int(chunks_.size());
+  split_.assign(std::size_t(nt) + 1, K);
+  // Equal runs of chunks, or with weights each cut where the work before it is nearest the
+  // threads' share of the weights (at least one chunk per thread).
+  if (run_weights_.size() != std::size_t(nt) || K < nt) {
+    for (int t = 0; t <= nt; ++t) split_[std::size_t(t)] = K * t / nt;
+    return;
+  }
+  double W = 0, total = 0;
+  for (const Chunk& ch : chunks_) W += ch.work;
+  for (double w : run_weights_) total += w;
+  split_[0] = 0;
+  double before = 0, target = 0;
+  int c = 0;
+  for (int t = 0; t + 1 < nt; ++t) {
+    target += W * run_weights_[std::size_t(t)] / total;
+    while (c < K - (nt - 1 - t) && before + 0.5 * chunks_[std::size_t(c)].work < target)
+      before += chunks_[std::size_t(c++)].work;
+    if (c <= split_[std::size_t(t)]) before += chunks_[std::size_t(c++)].work;
+    split_[std::size_t(t) + 1] = c;
+  }
+}
+
 template <class Fn>
-void Simulation::for_each_claimed(int tid, int nt, int K, std::int64_t stamp, Fn&& fn) {
+void Simulation::for_each_claimed(int tid, int nt, std::int64_t stamp, Fn&& fn) {
   // exchange is atomic, so each chunk runs once; the data a chunk writes is published to the
   // other threads by its done stamp (compute_forces).
   auto claim = [&](int c) {
     return claims_[std::size_t(c)].stamp.exchange(stamp, std::memory_order_relaxed) != stamp;
   };
-  for (int c = K * tid / nt; c < K * (tid + 1) / nt; ++c)
+  for (int c = split_[std::size_t(tid)]; c < split_[std::size_t(tid) + 1]; ++c)
     if (claim(c)) fn(c);
   for (int d = 1; d < nt; ++d) {
     const int u = (tid + d) % nt;
     // Thread u goes forwards through its run and tries every chunk of it, so once a chunk of
     // the run is taken, the ones before it are taken or will be by u.
-    for (int c = K * (u + 1) / nt - 1; c >= K * u / nt; --c) {
+    for (int c = split_[std::size_t(u) + 1] - 1; c >= split_[std::size_t(u)]; --c) {
       if (!claim(c)) break;
       fn(c);
     }
@@ -526,11 +599,12 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
   Contact* contacts = contacts_.data();
   if (!chunks_valid_) plan_chunks();
   const int K = int(chunks_.size());
+  const bool from_mail = mail_valid_;  // the mailbox holds this step's x, v, ω of [m0, m1)
 
   // Chunk c: the bonds and contacts of the spheres i in its block [s0, s1) (j > i). Their
   // forces on the block go straight into the spheres (zeroed first: no other chunk writes
   // there), those on j >= s1 into the chunk's spill segment, sphere j at Fs[j - s1].
-  auto run_chunk = [&](int cidx) {
+  auto run_chunk = [&](int cidx, int tid) {
     Chunk& ch = chunks_[std::size_t(cidx)];
     Vec3* const F = p_.f.data();
     Vec3* const T = p_.t.data();
@@ -541,6 +615,25 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     Vec3* const Ts = chunk_t_.data() + ch.off;
     std::fill(Fs, Fs + (ch.hi - s1), Vec3::Zero());
     std::fill(Ts, Ts + (ch.hi - s1), Vec3::Zero());
+    // Spheres [g0, hi) of another thread's run: read from this thread's copy, made here in one
+    // sequential pass from the mailbox (or, when it is not valid, from the spheres).
+    const std::int32_t g0 = ch.g0;
+    const Vec3 *gx = nullptr, *gv = nullptr, *gw = nullptr;
+    if (g0 < ch.hi) {
+      GhostCopy& gc = ghost_[std::size_t(tid)];
+      const std::size_t m = std::size_t(ch.hi - g0);
+      if (gc.x.size() < m) {
+        gc.x.resize(m);
+        gc.v.resize(m);
+        gc.w.resize(m);
+      }
+      std::copy_n((from_mail ? mail_x_.data() : x) + g0, m, gc.x.data());
+      std::copy_n((from_mail ? mail_v_.data() : v) + g0, m, gc.v.data());
+      std::copy_n((from_mail ? mail_w_.data() : w) + g0, m, gc.w.data());
+      gx = gc.x.data();
+      gv = gc.v.data();
+      gw = gc.w.data();
+    }
     const std::size_t b0 = ch.b0, b1 = ch.b1, c0 = ch.c0, c1 = ch.c1;
     KernelEnergy ke;
     double released = 0, cell_work = 0;
@@ -552,14 +645,21 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     // accumulation of forces, torques and cell work. WithTorque = false: the kernel's force
     // lies along n (no arm torque) and it has no moment.
     auto sweep = [&](auto* recs, std::ptrdiff_t q0, std::ptrdiff_t q1, auto with_torque, auto spill,
-                     auto&& apart, auto&& act) {
+                     auto ghost, auto&& apart, auto&& act) {
       constexpr bool WithTorque = decltype(with_torque)::value;
       constexpr bool Spill = decltype(spill)::value;  // false: every j < s1
+      constexpr bool Ghost = decltype(ghost)::value;  // false: every j < g0
       for (std::ptrdiff_t q = q0; q < q1; ++q) {
         auto& c = recs[q];
         const int i = c.i, j = c.j;
-        Vec3 r = x[j] - x[i];
-        Vec3 vj = v[j];
+        // j's state from the spheres or from the copy, chosen without a branch.
+        const bool copied = Ghost && j >= g0;
+        const std::ptrdiff_t jg = copied ? j - g0 : j;
+        const Vec3* const xs = copied ? gx : x;
+        const Vec3* const vs = copied ? gv : v;
+        const Vec3* const ws = copied ? gw : w;
+        Vec3 r = xs[jg] - x[i];
+        Vec3 vj = vs[jg];
         Vec3 s = Vec3::Zero();
         if (periodic && !c.k.isZero()) {
           s = H * c.k.template cast<double>();
@@ -568,7 +668,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         }
         const double d2 = r.squaredNorm();
         if (apart(c, d2, r, vj - v[i])) continue;
-        const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], w[j]);
+        const PairGeometry g = pair_geometry(r, std::sqrt(d2), R[i], R[j], v[i], vj, w[i], ws[jg]);
         const auto [force, moment] = act(c, g);
         // j's sums: in the block or in the spill, chosen without a branch (which one changes
         // unpredictably near the end of the block).
@@ -590,9 +690,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       Vec3 force, moment;
     };
 
-    auto sweeps = [&](auto spill) {
+    auto sweeps = [&](auto spill, auto ghost) {
       sweep(
-          bonds, std::ptrdiff_t(b0), std::ptrdiff_t(b1), std::true_type{}, spill,
+          bonds, std::ptrdiff_t(b0), std::ptrdiff_t(b1), std::true_type{}, spill, ghost,
           [&](Bond& b, double d2, const Vec3& r, const Vec3& vrel) {
             if (b.intact || d2 < (R[b.i] + R[b.j]) * (R[b.i] + R[b.j])) return false;
             b.fn = 0;
@@ -613,6 +713,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
 
       sweep(
           contacts, std::ptrdiff_t(c0), std::ptrdiff_t(c1), std::bool_constant<Friction>{}, spill,
+          ghost,
           [&](Contact& c, double d2, const Vec3& r, const Vec3& vrel) {
             const double rs = R[c.i] + R[c.j];
             if (d2 < rs * rs) return false;
@@ -627,10 +728,12 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
             return Load{contact_force<Friction, Viscous>(c, g, ratio, tphi, dt, ke), Vec3::Zero()};
           });
     };
-    if (ch.hi > s1)
-      sweeps(std::true_type{});
+    if (g0 < ch.hi)
+      sweeps(std::true_type{}, std::true_type{});
+    else if (ch.hi > s1)
+      sweeps(std::true_type{}, std::false_type{});
     else
-      sweeps(std::false_type{});  // one thread, or nothing beyond the block: no test per record
+      sweeps(std::false_type{}, std::false_type{});  // one thread, or nothing beyond the block
     ch.friction_J = ke.friction_J;
     ch.viscous_J = ke.viscous_J;
     ch.released_J = released;
@@ -638,7 +741,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
   };
 
   if (K == 1) {
-    run_chunk(0);
+    run_chunk(0, 0);
     after(0, 0, 0, std::ptrdiff_t(n));
   } else {
     // Sphere block c adds to what its own chunk summed in place the spills of the earlier
@@ -658,6 +761,13 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         }
       }
       after(tid, c, s0, s1);
+      // The spheres another run's chunk reads, for it to copy in the next force region.
+      if (ch.m0 < ch.m1) {
+        const std::size_t m = std::size_t(ch.m1 - ch.m0);
+        std::copy_n(p_.x.data() + ch.m0, m, mail_x_.data() + ch.m0);
+        std::copy_n(p_.v.data() + ch.m0, m, mail_v_.data() + ch.m0);
+        std::copy_n(p_.omega.data() + ch.m0, m, mail_w_.data() + ch.m0);
+      }
     };
     const std::int64_t stamp = ++claim_stamp_;
     const bool prof = profile_on_;
@@ -685,6 +795,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
 #pragma omp parallel num_threads(nt)
     {
       const int tid = omp_get_thread_num();
+      const int run_lo = split_[std::size_t(tid)], run_hi = split_[std::size_t(tid) + 1];
       double chunk_s = 0, block_s = 0, wait_s = 0;  // profile only
       std::vector<Event> mine;  // this thread's events (its own vector: no shared header)
       const auto mark = [&](Event::Kind kind, int index, Clock::time_point a, Clock::time_point e) {
@@ -703,9 +814,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           ++e.block_runs;
         }
       };
-      for_each_claimed(tid, nt, K, stamp, [&](int c) {
+      for_each_claimed(tid, nt, stamp, [&](int c) {
         const auto a = prof ? Clock::now() : Clock::time_point{};
-        run_chunk(c);
+        run_chunk(c, tid);
         if (prof) {
           const auto end = Clock::now();
           mark(Event::chunk, c, a, end);
@@ -716,22 +827,23 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           const Chunk& ch = chunks_[std::size_t(c)];
           e.interactions += double(ch.b1 - ch.b0 + ch.c1 - ch.c0);
           ++e.runs;
-          e.stolen += c < K * tid / nt || c >= K * (tid + 1) / nt;
+          e.stolen += c < run_lo || c >= run_hi;
         }
         claims_[std::size_t(c)].done.store(stamp, std::memory_order_release);
-        // The blocks this chunk was the last one missing for (its own, and those its spill
-        // reaches), with their spheres in this thread's cache.
-        for (int b = c; b < K && chunks_[std::size_t(b)].dep_lo <= c; ++b) {
+        // This thread's blocks that are ready now (all their chunks done), run while the
+        // other threads still have chunks. A block is finished by the thread whose run holds
+        // it, so its spheres stay in one core's cache; when a chunk was stolen, its block
+        // waits for its owner.
+        for (int b = run_lo; b < run_hi; ++b) {
+          if (claims_[std::size_t(b)].block.load(std::memory_order_relaxed) == stamp) continue;
           bool ready = true;
           for (int d = chunks_[std::size_t(b)].dep_lo; d <= b && ready; ++d) ready = done(d);
           if (ready && claim_block(b)) block(b);
         }
       });
-      // Every chunk is claimed now, so every chunk a block waits for is being run. Blocks that
-      // two threads found ready at once, or that were not ready, are taken here: this thread's
-      // own run first, then the others'.
-      for (int q = 0; q < K; ++q) {
-        const int b = (K * tid / nt + q) % K;
+      // Every chunk is claimed now, so every chunk a block waits for is being run: this
+      // thread's remaining blocks, each once its chunks are done.
+      for (int b = run_lo; b < run_hi; ++b) {
         if (claims_[std::size_t(b)].block.load(std::memory_order_relaxed) == stamp) continue;
         const auto a = prof ? Clock::now() : Clock::time_point{};
         for (int d = chunks_[std::size_t(b)].dep_lo; d <= b; ++d)
@@ -770,6 +882,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
       profile_.timeline.push_back({steps_, std::move(all)});
     }
   }
+  // The mailbox now holds the x, v, ω the next force region reads (if the plan has copies).
+  mail_valid_ = K > 1 && !mail_x_.empty();
   for (const Chunk& ch : chunks_) {
     book_.friction_dissipated += ch.friction_J;
     book_.viscous_dissipated += ch.viscous_J;

@@ -73,6 +73,7 @@ class Simulation {
   /// and written after it bypasses this.
   Particles& particles() {
     skin_pass_valid_ = false;
+    mail_valid_ = false;  // the spheres may change: no boundary copies from the last step
     return p_;
   }
   const Particles& particles() const { return p_; }
@@ -105,6 +106,21 @@ class Simulation {
   /// thread there is always one). More chunks balance unequal cores better and cost more
   /// buffer traffic. Results depend on it (summation order) as on the thread count.
   void set_chunks_per_thread(int k);
+  /// Threads > 1: a chunk that reads spheres of another thread's run reads them from a copy:
+  /// the thread that integrates them copies their x, v, ω into a mailbox, and the reading chunk
+  /// copies the mailbox into its own buffer before its sweep (both sequential), instead of
+  /// reading them in place and so sharing their cache lines every step. On by default; the
+  /// results are the same bits either way (bench/dem_bench --no-boundary-copies).
+  /// Threads > 1: each thread first runs its own run of consecutive chunks, then steals from
+  /// the ends of the others' runs. The runs hold equal work by default; weights (one per
+  /// thread, > 0; empty or another count than the threads: equal) size them in these
+  /// proportions instead, for cores of known unequal speed. Which thread runs which chunk does
+  /// not change the results (bit for bit).
+  void set_run_weights(std::vector<double> weights);
+  void set_boundary_copies(bool on) {
+    boundary_copies_ = on;
+    chunks_valid_ = false;  // re-planned at the next step (which chunks copy)
+  }
 
   // ---- bonds (MODEL §1.4) ----
   /// Bonds every pair with d <= γ_int·(R_i + R_j), once; throws std::logic_error if called again
@@ -220,10 +236,11 @@ class Simulation {
   void integrate_block(int slot, std::ptrdiff_t s0, std::ptrdiff_t s1);
   void finish_integrate();  ///< energy sums in block order, planes and cell move
   void plan_chunks();       ///< chunks_ and their buffer segments for the current lists
-  /// Runs fn(c) once for every chunk c < K, each claimed by exactly one thread: thread tid first
-  /// takes its own run [K·tid/nt, K·(tid+1)/nt) forwards, then steals the others' from their ends.
+  /// Runs fn(c) once for every chunk c, each claimed by exactly one thread: thread tid first
+  /// takes its own run [split_[tid], split_[tid+1]) forwards, then steals the others' from their
+  /// ends.
   template <class Fn>
-  void for_each_claimed(int tid, int nt, int K, std::int64_t stamp, Fn&& fn);
+  void for_each_claimed(int tid, int nt, std::int64_t stamp, Fn&& fn);
   void prepare_first_step();
   void rebuild_neighbors();
   void wrap_positions();
@@ -274,11 +291,12 @@ class Simulation {
   // into its spill segment of chunk_f_/chunk_t_, over [s1, hi). Threads claim chunks
   // (for_each_claimed), so a faster core takes more of them. Block c is finished as soon as the
   // chunks that touch it are done (chunks dep_lo..c: its own, and the earlier ones whose spills
-  // reach it, which also read its positions), usually by the thread that has just run chunk c,
-  // with its spheres still in cache, and with no barrier: it adds those chunks' spills in chunk
-  // order, then runs what only needs a sphere's own force (planes, integration). Blocks that were
-  // not ready when a thread ran out of chunks are finished, waiting for their chunks, at the
-  // end. The result does not depend on which thread ran
+  // reach it, which also read its positions), with no barrier, by the thread whose run holds
+  // it (its spheres stay in that core's cache from step to step): it adds those chunks' spills
+  // in chunk order, then runs what only needs a sphere's own force (planes, integration). A
+  // thread finishes its blocks as they become ready after each chunk it runs, and the rest,
+  // waiting for their chunks, once it runs out of chunks. The result does not depend on which
+  // thread ran
   // which chunk (bit-identical for a given K). In a spatial order (spatially_ordered) a spill
   // reaches about one slab ahead; a plan whose spills add up to more than 3·n spheres (periodic
   // images join distant indices) uses fewer chunks.
@@ -288,6 +306,11 @@ class Simulation {
     std::size_t b0 = 0, b1 = 0, c0 = 0, c1 = 0;  // its bonds and contacts
     std::size_t off = 0;                         // spill start in chunk_f_, chunk_t_
     int dep_lo = 0;                              // block [s0, s1) needs chunks dep_lo..this one
+    // [g0, hi): the spill's spheres beyond the chunk's run (another thread's), read from copies
+    // (set_boundary_copies); g0 = hi: none. [m0, m1): the spheres of this block that some
+    // chunk of another run reads, copied into the mailbox after their integration.
+    std::int32_t g0 = 0, m0 = 0, m1 = 0;
+    double work = 0;  // its interactions' work units (plan_chunks)
     double friction_J = 0, viscous_J = 0, released_J = 0, cell_J = 0;
     std::vector<BrokenBond> events;
   };
@@ -297,6 +320,22 @@ class Simulation {
     std::atomic<std::int64_t> block{-1};  // its sphere block claimed
   };
   std::vector<Chunk> chunks_;
+  // Boundary copies (set_boundary_copies): per thread, the copied x, v, ω of a chunk's [g0, hi)
+  // (each thread's own allocation); the mailbox, indexed by sphere, holding x, v, ω of the
+  // blocks' [m0, m1) as the last force region left them, valid until the plan or the spheres
+  // change.
+  struct GhostCopy {
+    std::vector<Vec3> x, v, w;
+  };
+  std::vector<GhostCopy> ghost_;
+  std::vector<Vec3> mail_x_, mail_v_, mail_w_;
+  bool mail_valid_ = false;
+  bool boundary_copies_ = true;
+  // Thread t's run of chunks is [split_[t], split_[t+1]) (split_runs).
+  std::vector<int> split_;
+  std::vector<double> run_weights_;
+  void split_runs();   ///< split_ for chunks_, equal or by run_weights_
+  void assign_runs();  ///< the ghost ranges and mailbox blocks of chunks_ for split_
   std::vector<Vec3> chunk_f_, chunk_t_;
   std::vector<std::uint64_t> chunk_work_;  // plan_chunks: prefix sums of the work per sphere
   std::unique_ptr<Claim[]> claims_;

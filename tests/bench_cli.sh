@@ -5,7 +5,7 @@
 set -euo pipefail
 dir=$1
 err=$(mktemp "${TMPDIR:-/tmp}/bench_cli.XXXXXX")
-trap 'rm -f "$err"' EXIT
+trap 'rm -f "$err" "$err.w"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 for b in dem_bench bed_bench campaign_bench dem_features fidelity_study make_agglomerate_csv; do
   exe="$dir/$b"
@@ -24,7 +24,15 @@ set +e
 rc=$?
 "$dir/dem_bench" --timeline 5 >/dev/null 2>"$err"
 rc2=$?
+"$dir/dem_bench" --run-weights 1,0 --threads 2 >/dev/null 2>&1
+rc3=$?
+"$dir/dem_bench" --run-weights 1 --threads 2 >/dev/null 2>"$err.w"
+rc4=$?
 set -e
+[ "$rc3" -eq 2 ] || fail "dem_bench --run-weights 1,0: exit code $rc3, expected 2"
+[ "$rc4" -eq 2 ] || fail "dem_bench --run-weights with one weight for 2 threads: exit code $rc4"
+grep -q "one weight per thread" "$err.w" || fail "dem_bench --run-weights: no reason given"
+rm -f "$err.w"
 [ "$rc" -eq 2 ] || fail "dem_bench --threads 0: exit code $rc, expected 2"
 [ "$rc2" -eq 2 ] || fail "dem_bench --timeline without --profile: exit code $rc2, expected 2"
 grep -q "needs --profile" "$err" || fail "dem_bench --timeline: no reason given"

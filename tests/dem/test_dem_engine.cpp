@@ -303,6 +303,63 @@ TEST_CASE("forces depend on the chunk count, not on which thread ran which chunk
   CHECK(std::memcmp(xa.data(), d.particles().x.data(), xa.size() * sizeof(Vec3)) != 0);
 }
 
+// A chunk that reads spheres of another thread's run reads them from a copy, filled from a
+// mailbox that the thread integrating them writes (set_boundary_copies), and the runs can be cut
+// anywhere (set_run_weights): neither may change a bit of the trajectory. Between steps the
+// spheres are also changed from outside (particles(), set_velocity_gradient with adjusted
+// velocities), which must void the mailbox: a copy from it would be a step old, and the run with
+// copies would part from the one without.
+TEST_CASE("the threads' runs and the boundary copies do not change the results",
+          "[dem][reproducibility]") {
+  auto same = [](const Simulation& a, const Simulation& b) {
+    const auto &pa = a.particles(), &pb = b.particles();
+    REQUIRE(pa.size() == pb.size());
+    CHECK(std::memcmp(pa.x.data(), pb.x.data(), pa.size() * sizeof(Vec3)) == 0);
+    CHECK(std::memcmp(pa.v.data(), pb.v.data(), pa.size() * sizeof(Vec3)) == 0);
+    CHECK(std::memcmp(pa.omega.data(), pb.omega.data(), pa.size() * sizeof(Vec3)) == 0);
+    CHECK(a.broken_bond_events().size() == b.broken_bond_events().size());
+    CHECK(a.energy().friction_dissipated == b.energy().friction_dissipated);
+  };
+  SECTION("impact on a plane, spheres spun up through particles() between runs") {
+    auto run = [](std::vector<double> weights, bool copies) {
+      Simulation s = impact_scene(8.0, 0.7, 2);
+      s.set_run_weights(std::move(weights));
+      s.set_boundary_copies(copies);
+      for (int k = 0; k < 6; ++k) {
+        s.run(120);
+        Particles& p = s.particles();  // a spin-up about z: every sphere's velocity changes
+        for (std::size_t q = 0; q < p.size(); ++q)
+          p.v[q] += 200.0 * Vec3(-p.x[q].y(), p.x[q].x(), 0);
+      }
+      return s;
+    };
+    const Simulation a = run({}, true);
+    REQUIRE(a.bond_count() < impact_scene(8.0, 0.7, 1).bond_count());  // bonds broke
+    same(a, run({}, false));
+    same(a, run({3, 1}, true));
+    same(a, run({1, 3}, true));
+  }
+  SECTION("periodic cell, velocity gradient changed with adjusted velocities") {
+    auto run = [](bool copies) {
+      const double Lc = 6 * 2.05 * kR;
+      Particles p = lattice(6, 2.05 * kR, 0.1 * kR, Vec3::Constant(0.5 * Lc), 0, 21);
+      random_velocities(p, 0.05, 22);
+      Simulation s(std::move(p), base_material(), {}, PeriodicCell::box(Lc, Lc, Lc));
+      s.set_threads(2);
+      s.set_boundary_copies(copies);
+      const double dt = s.time_step();
+      for (int k = 0; k < 6; ++k) {
+        Mat3 L = Mat3::Zero();
+        L(0, 1) = (k % 2 ? -1.0 : 1.0) * 2e-4 / dt;
+        s.set_velocity_gradient(L, true);
+        s.run(80);
+      }
+      return s;
+    };
+    same(run(true), run(false));
+  }
+}
+
 // The claiming protocol runs every chunk and finishes every sphere block exactly once per step,
 // whichever thread gets it: with the force profile on, each chunk's run counts equal the step
 // count, and the interactions the
