@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -203,6 +204,12 @@ CampaignRunReport run_campaign_cases(const CampaignGrid& grid, const fs::path& d
     else
       todo.push_back(i);
   }
+  // Largest agglomerates first (a case's cost grows with its sphere count, ~size³): the last
+  // cases to start are then the cheapest, and the threads finish close together instead of one
+  // running the biggest case alone at the end. Index order within a size.
+  std::stable_sort(todo.begin(), todo.end(), [&](std::size_t a, std::size_t b) {
+    return campaign_case(grid, a).size_m > campaign_case(grid, b).size_m;
+  });
   std::size_t limit = todo.size();
   if (opt.max_new_cases >= 0 && static_cast<std::size_t>(opt.max_new_cases) < limit)
     limit = static_cast<std::size_t>(opt.max_new_cases);

@@ -91,8 +91,9 @@ struct CampaignRunReport {
   double wall_s = 0;
 };
 
-/// Runs this rank's missing cases with RUNNER, saving each at once (write_case, atomic), so
-/// the order of completion does not matter and an interrupted run loses only running cases.
+/// Runs this rank's missing cases with RUNNER, largest size first (then in index order),
+/// saving each at once (write_case, atomic), so the order of completion does not matter and an
+/// interrupted run loses only running cases.
 /// The first exception of any case stops the loop (running cases finish, nothing more starts)
 /// and is rethrown; a saved case is never rewritten.
 CampaignRunReport run_campaign_cases(const CampaignGrid& grid, const std::filesystem::path& dir,

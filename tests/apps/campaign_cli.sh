@@ -89,7 +89,8 @@ run_campaign full -o "$tmp/full" --threads 2
 grep -q "still to run" "$tmp/part1.out" || fail "staged run did not say it stopped"
 [ ! -e "$tmp/part/outcomes.csv" ] || fail "extraction from an incomplete campaign"
 [ "$(ls "$tmp/part/cases" | wc -l)" -eq 3 ] || fail "expected 3 case files after --max-cases 3"
-rm -f "$tmp/part/cases/case_000001.csv"
+# (the cases start largest size first: remove one that was saved, whichever it is)
+rm -f "$tmp/part/cases/$(ls "$tmp/part/cases" | head -n 1)"
 run_campaign part2 -o "$tmp/part" --threads 1
 grep -q "2 found on disk" "$tmp/part2.err" || fail "resume did not skip the saved cases: $(cat "$tmp/part2.err")"
 diff -r "$tmp/full/cases" "$tmp/part/cases" >/dev/null || fail "resumed case files differ"

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "common/error.hpp"
@@ -208,8 +209,9 @@ TEST_CASE("campaign run: killed (max-cases) and resumed gives the uninterrupted 
   CHECK(calls == 7);
   CHECK(finished_cases(part).size() == 7);
   CHECK_THROWS_AS(collect_outcomes(g, part), pulvis::InputError);  // incomplete: refused
-  fs::remove(case_path(part, 0));
-  fs::remove(case_path(part, 5));
+  const std::set<std::size_t> saved = finished_cases(part);
+  REQUIRE(fs::remove(case_path(part, *saved.begin())));
+  REQUIRE(fs::remove(case_path(part, *std::next(saved.begin(), 5))));
   opt.max_new_cases = -1;
   opt.threads = 2;
   calls = 0;
@@ -226,6 +228,30 @@ TEST_CASE("campaign run: killed (max-cases) and resumed gives the uninterrupted 
   calls = 0;
   CHECK(run_campaign_cases(g, part, runner, opt).ran == 0);
   CHECK(calls == 0);
+}
+
+// Cases start largest agglomerate first (their cost grows ~ size³), so the last to start are
+// the cheapest and the threads finish together; within a size, in index order. The grid lists
+// its sizes smallest first, so index order alone would fail this.
+TEST_CASE("campaign run: cases start largest size first, then in index order") {
+  CampaignGrid g = small_grid();
+  g.sizes_m = {0.5e-3, 2e-3, 1e-3};
+  const fs::path dir = fresh_dir("order");
+  std::vector<std::size_t> started;
+  CaseRunner runner = [&](const CampaignCase& c) {
+    started.push_back(c.index);  // one thread: no race
+    return fake_outcome(c);
+  };
+  CampaignRunOptions opt;
+  opt.progress = false;
+  run_campaign_cases(g, dir, runner, opt);
+  REQUIRE(started.size() == case_count(g));
+  for (std::size_t k = 1; k < started.size(); ++k) {
+    const CampaignCase a = campaign_case(g, started[k - 1]), b = campaign_case(g, started[k]);
+    CHECK(a.size_m >= b.size_m);
+    if (a.size_m == b.size_m) CHECK(a.index < b.index);
+  }
+  CHECK(campaign_case(g, started.front()).size_m == 2e-3);
 }
 
 TEST_CASE("campaign run: two ranks into one folder give the one-process outcomes") {

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <set>
 #include <sstream>
 
 #include "common/error.hpp"
@@ -118,8 +120,10 @@ TEST_CASE("campaign kernels: resumed and rank-split campaigns give the uninterru
   opt.max_new_cases = 10;
   run_campaign_cases(cfg.grid, part, runner, opt);
   CHECK_THROWS_AS(extract_campaign_kernels(cfg, part, kopt), pulvis::InputError);
-  fs::remove(case_path(part, 0));
-  fs::remove(case_path(part, 7));
+  const std::set<std::size_t> saved = finished_cases(part);
+  REQUIRE(saved.size() == 10);
+  REQUIRE(fs::remove(case_path(part, *saved.begin())));
+  REQUIRE(fs::remove(case_path(part, *std::next(saved.begin(), 7))));
   opt.max_new_cases = -1;
   opt.threads = 2;
   run_campaign_cases(cfg.grid, part, runner, opt);
