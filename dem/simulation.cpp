@@ -761,7 +761,9 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         }
       }
       after(tid, c, s0, s1);
-      // The spheres another run's chunk reads, for it to copy in the next force region.
+      // The spheres another run's chunk reads, for it to copy in the next force region. Every
+      // chunk that copies them is one of this block's chunks (its spill reaches here), so this
+      // step's copies were all made before this write.
       if (ch.m0 < ch.m1) {
         const std::size_t m = std::size_t(ch.m1 - ch.m0);
         std::copy_n(p_.x.data() + ch.m0, m, mail_x_.data() + ch.m0);

@@ -106,17 +106,17 @@ class Simulation {
   /// thread there is always one). More chunks balance unequal cores better and cost more
   /// buffer traffic. Results depend on it (summation order) as on the thread count.
   void set_chunks_per_thread(int k);
-  /// Threads > 1: a chunk that reads spheres of another thread's run reads them from a copy:
-  /// the thread that integrates them copies their x, v, ω into a mailbox, and the reading chunk
-  /// copies the mailbox into its own buffer before its sweep (both sequential), instead of
-  /// reading them in place and so sharing their cache lines every step. On by default; the
-  /// results are the same bits either way (bench/dem_bench --no-boundary-copies).
   /// Threads > 1: each thread first runs its own run of consecutive chunks, then steals from
   /// the ends of the others' runs. The runs hold equal work by default; weights (one per
   /// thread, > 0; empty or another count than the threads: equal) size them in these
   /// proportions instead, for cores of known unequal speed. Which thread runs which chunk does
   /// not change the results (bit for bit).
   void set_run_weights(std::vector<double> weights);
+  /// Threads > 1: a chunk that reads spheres of another thread's run reads them from a copy:
+  /// the thread that integrates them copies their x, v, ω into a mailbox, and the reading chunk
+  /// copies the mailbox into its own buffer before its sweep (both sequential), instead of
+  /// reading them in place and so sharing their cache lines every step. On by default; the
+  /// results are the same bits either way (bench/dem_bench --no-boundary-copies).
   void set_boundary_copies(bool on) {
     boundary_copies_ = on;
     chunks_valid_ = false;  // re-planned at the next step (which chunks copy)
@@ -296,10 +296,9 @@ class Simulation {
   // in chunk order, then runs what only needs a sphere's own force (planes, integration). A
   // thread finishes its blocks as they become ready after each chunk it runs, and the rest,
   // waiting for their chunks, once it runs out of chunks. The result does not depend on which
-  // thread ran
-  // which chunk (bit-identical for a given K). In a spatial order (spatially_ordered) a spill
-  // reaches about one slab ahead; a plan whose spills add up to more than 3·n spheres (periodic
-  // images join distant indices) uses fewer chunks.
+  // thread ran which chunk (bit-identical for a given K). In a spatial order (spatially_ordered) a
+  // spill reaches about one slab ahead; a plan whose spills add up to more than 3·n spheres
+  // (periodic images join distant indices) uses fewer chunks.
   struct Chunk {
     std::int32_t s0 = 0, s1 = 0;                 // its sphere block: the records' first spheres i
     std::int32_t hi = 0;                         // past the records' last j (>= s1): spill [s1, hi)
