@@ -7,22 +7,37 @@
 
 namespace pulvis {
 
+/// Seconds left after ELAPSED_S seconds with DONE of TOTAL counted: from WORK_FRACTION (the share
+/// of the expected work done) when it is in (0, 1], else from the count's rate; 0 if unknown.
+inline double eta_seconds(double done, double total, double elapsed_s, double work_fraction) {
+  if (work_fraction > 0 && work_fraction <= 1)
+    return elapsed_s * (1 - work_fraction) / work_fraction;
+  return done > 0 ? (total - done) * elapsed_s / done : 0.0;
+}
+
 class Progress {
  public:
   /// LABEL names the work, UNIT the things counted ("steps", "cases").
   Progress(std::string label, double total, std::string unit, bool enabled = true)
-      : label_(std::move(label)), unit_(std::move(unit)), total_(total), enabled_(enabled),
-        start_(clock::now()), last_(start_) {}
+      : label_(std::move(label)),
+        unit_(std::move(unit)),
+        total_(total),
+        enabled_(enabled),
+        start_(clock::now()),
+        last_(start_) {}
   ~Progress() { finish(); }
 
-  void update(double done) {
+  /// DONE of the total so far. WORK_FRACTION, when given (in (0, 1]), is the share of this
+  /// run's expected work that is done: the ETA then comes from it instead of from the count
+  /// (for things counted that cost unequal amounts, e.g. campaign cases of different sizes).
+  void update(double done, double work_fraction = -1) {
     if (!enabled_) return;
     auto now = clock::now();
     double since_start = seconds(now - start_);
     if (since_start < 2.0 || seconds(now - last_) < 0.5) return;
     last_ = now;
     double rate = done / since_start;
-    double eta = rate > 0 ? (total_ - done) / rate : 0.0;
+    double eta = eta_seconds(done, total_, since_start, work_fraction);
     std::fprintf(stderr, "\r%s: %.0f/%.0f %s, %.3g %s/s, ETA %.0f s   ", label_.c_str(), done,
                  total_, unit_.c_str(), rate, unit_.c_str(), eta);
     std::fflush(stderr);

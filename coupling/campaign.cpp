@@ -220,6 +220,14 @@ CampaignRunReport run_campaign_cases(const CampaignGrid& grid, const fs::path& d
   if (rep.already_done > 0) label += " (" + std::to_string(rep.already_done) + " resumed)";
   Progress progress(label, static_cast<double>(rep.mine), "cases", opt.progress);
 
+  // The progress line's ETA weighs each case by its sphere count (~size³), not by one.
+  std::vector<double> cost(limit);
+  double cost_total = 0, cost_done = 0;
+  for (std::size_t k = 0; k < limit; ++k) {
+    const double x = campaign_case(grid, todo[k]).size_m;
+    cost_total += cost[k] = x * x * x;
+  }
+
   std::mutex mutex;  // guards progress, counters and the first error
   std::exception_ptr first_error;
   std::atomic<bool> stop{false};
@@ -234,7 +242,8 @@ CampaignRunReport run_campaign_cases(const CampaignGrid& grid, const fs::path& d
       write_case(dir, c.index, o);
       std::lock_guard<std::mutex> lock(mutex);
       ++done_now;
-      progress.update(static_cast<double>(rep.already_done + done_now));
+      cost_done += cost[static_cast<std::size_t>(k)];
+      progress.update(static_cast<double>(rep.already_done + done_now), cost_done / cost_total);
     } catch (...) {
       std::lock_guard<std::mutex> lock(mutex);
       if (!first_error) first_error = std::current_exception();

@@ -1,10 +1,10 @@
 #include <catch2/catch.hpp>
-
 #include <filesystem>
 #include <fstream>
 
 #include "common/atomic_file.hpp"
 #include "common/h5_file.hpp"
+#include "common/progress.hpp"
 #include "common/toml_util.hpp"
 #include "tests/test_tmp.hpp"
 
@@ -69,4 +69,14 @@ TEST_CASE("atomic write leaves no file when the writer fails") {
   write_file_atomically(p, [](std::ostream& o) { o << "whole\n"; });
   CHECK(fs::exists(p));
   fs::remove(p);
+}
+
+// 10 s after starting, a quarter done: 30 s left by the count; with the work fraction given,
+// from it instead (3 of 4 cases done that were a tenth of the work: 90 s left, not 3.3 s).
+TEST_CASE("progress ETA from the count or from the share of the work") {
+  CHECK(pulvis::eta_seconds(1, 4, 10, -1) == Approx(30));
+  CHECK(pulvis::eta_seconds(3, 4, 10, 0.1) == Approx(90));
+  CHECK(pulvis::eta_seconds(3, 4, 10, -1) == Approx(10.0 / 3));
+  CHECK(pulvis::eta_seconds(0, 4, 10, -1) == 0);
+  CHECK(pulvis::eta_seconds(4, 4, 10, 1.0) == 0);
 }
