@@ -330,44 +330,65 @@ bool NeighborList::open_needs_rebuild(const std::vector<Vec3>& x, int threads,
   translation_hint_ = c;
   if (first.d2max <= lim2) return false;
   auto delta = [&](std::ptrdiff_t p) -> Vec3 { return x[p] - x_build_[p]; };
-  double e2max = 0;
-#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : e2max)
-  for (std::ptrdiff_t p = 0; p < n; ++p) e2max = std::max(e2max, (delta(p) - c).squaredNorm());
-  if (e2max <= lim2 || !affine_fit_) return e2max > lim2;
 
-  // Affine motion δ = δ̄ + B·(x_build - x̄) + e (least squares; any B would be valid):
-  // r = (I + B)·r_build + e_j - e_i, so a pair first met beyond the cutoff c stays apart while
-  // 2·max|e| < skin - ||B||·c. Partial sums per thread block, added in thread order.
+  // Then, in one parallel region (each thread over its static block of spheres):
+  // 1. max|δ - c|² about the box centre c, and the sums of the affine fit δ = δ̄ + B·(x_build -
+  //    x̄) + e (least squares; any B would be valid): r = (I + B)·r_build + e_j - e_i, so a pair
+  //    first met beyond the cutoff stays apart while 2·max|e| < skin - ||B||·cutoff;
+  // 2. if the translation test failed and the fit exists, max|e|² over the spheres.
+  // The partial sums are added in thread order, after a barrier, by every thread alike.
   struct Sums {
     Vec3 d = Vec3::Zero();
     Mat3 dx = Mat3::Zero();
+    double e2max = 0, a2max = 0;
   };
   std::vector<Sums> part(static_cast<std::size_t>(nt));
+  bool rebuild = false;
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
-    const int t = omp_get_thread_num();
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+    const std::ptrdiff_t p0 = n * t / T, p1 = n * (t + 1) / T;
     Sums s;
-    for (std::ptrdiff_t p = n * t / nt; p < n * (t + 1) / nt; ++p) {
+    for (std::ptrdiff_t p = p0; p < p1; ++p) {
       const Vec3 d = delta(p);
-      s.d += d;
-      s.dx += d * (x_build_[p] - xb_mean_).transpose();
+      s.e2max = std::max(s.e2max, (d - c).squaredNorm());
+      if (affine_fit_) {
+        s.d += d;
+        s.dx += d * (x_build_[p] - xb_mean_).transpose();
+      }
     }
     part[std::size_t(t)] = s;
+#pragma omp barrier
+    Sums tot;
+    for (const auto& q : part) {
+      tot.e2max = std::max(tot.e2max, q.e2max);
+      tot.d += q.d;
+      tot.dx += q.dx;
+    }
+    // Every thread reaches the same decision from the same sums.
+    bool decided = true, answer = tot.e2max > lim2;
+    Vec3 d_mean = Vec3::Zero();
+    Mat3 B = Mat3::Zero();
+    double budget_affine = 0;
+    if (answer && affine_fit_) {
+      d_mean = tot.d / double(n);
+      B = tot.dx * xb_moment_inv_;  // Σ(x_b - x̄) = 0, so δ̄ drops out of the moment
+      budget_affine = skin_m_ - B.norm() * max_cutoff_m_;  // Frobenius >= spectral
+      decided = !(budget_affine > 0);                      // no budget left: rebuild
+    }
+    if (!decided) {
+      double a2 = 0;
+      for (std::ptrdiff_t p = p0; p < p1; ++p)
+        a2 = std::max(a2, (delta(p) - d_mean - B * (x_build_[p] - xb_mean_)).squaredNorm());
+      part[std::size_t(t)].a2max = a2;  // not a member the sums above read
+#pragma omp barrier
+      double a2max = 0;
+      for (const auto& q : part) a2max = std::max(a2max, q.a2max);
+      answer = a2max > 0.25 * budget_affine * budget_affine;
+    }
+    if (t == 0) rebuild = answer;  // the same on every thread
   }
-  Sums tot;
-  for (const auto& s : part) {
-    tot.d += s.d;
-    tot.dx += s.dx;
-  }
-  const Vec3 d_mean = tot.d / double(n);
-  const Mat3 B = tot.dx * xb_moment_inv_;  // Σ(x_b - x̄) = 0, so δ̄ drops out of the moment
-  const double budget_affine = skin_m_ - B.norm() * max_cutoff_m_;  // Frobenius >= spectral
-  if (!(budget_affine > 0)) return true;
-  double a2max = 0;
-#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static) reduction(max : a2max)
-  for (std::ptrdiff_t p = 0; p < n; ++p)
-    a2max = std::max(a2max, (delta(p) - d_mean - B * (x_build_[p] - xb_mean_)).squaredNorm());
-  return a2max > 0.25 * budget_affine * budget_affine;
+  return rebuild;
 }
 
 }  // namespace pulvis::dem

@@ -42,6 +42,44 @@ std::vector<PairKey> brute_force(const std::vector<Vec3>& x, const std::vector<d
   return out;
 }
 
+/// Spheres on a jittered side³ lattice (spacing 2.05 R, radii 0.9-1.1 R) moving affinely
+/// (translation 50 R per unit time, rotation 0.25 rad and expansion 5 % per unit time about the
+/// origin) plus a random walk whose velocities are drawn again at each rebuild.
+struct AffineWalk {
+  std::mt19937_64 rng;
+  std::normal_distribution<double> g{0, 1};
+  std::vector<Vec3> x, v, w;
+  std::vector<double> r;
+  AffineWalk(int side, unsigned seed, double R) : rng(seed) {
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int i = 0; i < side; ++i)
+      for (int j = 0; j < side; ++j)
+        for (int k = 0; k < side; ++k) {
+          x.emplace_back(2.05 * R * Vec3(i, j, k) + 0.05 * Vec3(u(rng), u(rng), u(rng)));
+          r.push_back(R * (0.9 + 0.2 * u(rng)));
+        }
+    v.resize(x.size());
+    w.assign(x.size(), Vec3::Zero());
+    new_velocities();
+  }
+  void new_velocities() {
+    for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
+  }
+  /// Positions at step `step` (time 1e-3·step); advances the walk by one step.
+  std::vector<Vec3> at(int step, double R) {
+    const double t = 1e-3 * step;
+    const double a = 0.25 * t, s = 1 + 0.05 * t;
+    Mat3 Q;
+    Q << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+    std::vector<Vec3> y(x.size());
+    for (std::size_t p = 0; p < x.size(); ++p) {
+      w[p] += 1e-3 * v[p];
+      y[p] = s * (Q * x[p]) + Vec3(50 * R * t, 0, 0) + w[p];
+    }
+    return y;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("find_pairs: the same pairs as a brute force, for 1 and 2 threads", "[dem][neighbors]") {
@@ -81,36 +119,15 @@ TEST_CASE("find_pairs: the same pairs as a brute force, for 1 and 2 threads", "[
 // force) must be among the listed pairs.
 TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under affine motion",
           "[neighbor]") {
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::normal_distribution<double> g(0, 1);
   const double R = 1.0, skin = 0.4;
-  std::vector<Vec3> x;
-  std::vector<double> r;
-  for (int i = 0; i < 6; ++i)
-    for (int j = 0; j < 6; ++j)
-      for (int k = 0; k < 6; ++k) {
-        x.emplace_back(2.05 * R * Vec3(i, j, k) + 0.05 * Vec3(u(rng), u(rng), u(rng)));
-        r.push_back(R * (0.9 + 0.2 * u(rng)));
-      }
-  // Random part: a walk with random velocities, new ones at each rebuild.
-  std::vector<Vec3> v(x.size()), w(x.size(), Vec3::Zero());
-  for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
+  AffineWalk walk(6, 11, R);
+  const std::vector<double>& r = walk.r;
   NeighborList nl(skin), nl_fp(skin);
-  nl.build(x, r, nullptr);
-  nl_fp.build(x, r, nullptr);
+  nl.build(walk.x, r, nullptr);
+  nl_fp.build(walk.x, r, nullptr);
   int skipped = 0, rebuilt = 0;
   for (int step = 1; step <= 400; ++step) {
-    const double t = 1e-3 * step;
-    // Affine part: translation 20 R, rotation 0.1 rad, expansion 2 % over the run.
-    const double a = 0.25 * t, s = 1 + 0.05 * t;
-    Mat3 Q;
-    Q << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
-    std::vector<Vec3> y(x.size());
-    for (std::size_t p = 0; p < x.size(); ++p) {
-      w[p] += 1e-3 * v[p];
-      y[p] = s * (Q * x[p]) + Vec3(50 * R * t, 0, 0) + w[p];
-    }
+    const std::vector<Vec3> y = walk.at(step, R);
     // The first pass supplied by the caller (as Simulation's integration does), computed here
     // from its definition: the same answer as the list's own pass, and the same hint after.
     NeighborList::OpenFirstPass fp;
@@ -130,7 +147,7 @@ TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under af
       ++rebuilt;
       nl.build(y, r, nullptr);
       nl_fp.build(y, r, nullptr);
-      for (auto& vi : v) vi = 0.2 * Vec3(g(rng), g(rng), g(rng));
+      walk.new_velocities();
       continue;
     }
     ++skipped;
@@ -139,5 +156,43 @@ TEST_CASE("needs_rebuild: never skips a rebuild a touching pair needed, under af
       REQUIRE(std::binary_search(listed.begin(), listed.end(), k));
   }
   // The affine part alone moves spheres by far more than the skin; most steps still skip.
+  CHECK(skipped > 10 * rebuilt);
+}
+
+// The same walk with 2197 spheres, where the check runs on 2 threads (one parallel region: the
+// translation test and the affine fit's sums over each thread's block, then the residuals). It
+// must give the 1-thread answer at every step (maxima are exact; the sums only differ in
+// round-off), and a skipped rebuild must never miss a touching pair (checked against a brute
+// force for every 10th sphere).
+TEST_CASE("needs_rebuild on 2 threads: the 1-thread answer, and no missed pair", "[neighbor]") {
+  const double R = 1.0, skin = 0.4;
+  AffineWalk walk(13, 12, R);
+  const std::vector<double>& r = walk.r;
+  NeighborList one(skin), two(skin);
+  one.build(walk.x, r, nullptr, 1);
+  two.build(walk.x, r, nullptr, 2);
+  int skipped = 0, rebuilt = 0;
+  for (int step = 1; step <= 200; ++step) {
+    const std::vector<Vec3> y = walk.at(step, R);
+    const bool b1 = one.needs_rebuild(y, nullptr, 1);
+    const bool b2 = two.needs_rebuild(y, nullptr, 2);
+    REQUIRE(b1 == b2);
+    if (b2) {
+      ++rebuilt;
+      one.build(y, r, nullptr, 1);
+      two.build(y, r, nullptr, 2);
+      walk.new_velocities();
+      continue;
+    }
+    ++skipped;
+    const auto listed = keys(two.pairs());
+    for (std::size_t i = 0; i < y.size(); i += 10)
+      for (std::size_t j = 0; j < y.size(); ++j) {
+        if (j == i || (y[j] - y[i]).norm() >= r[i] + r[j]) continue;
+        const PairKey k{int(std::min(i, j)), int(std::max(i, j)), 0, 0, 0};
+        REQUIRE(std::binary_search(listed.begin(), listed.end(), k));
+      }
+  }
+  CHECK(rebuilt > 0);
   CHECK(skipped > 10 * rebuilt);
 }
