@@ -495,6 +495,7 @@ void Simulation::plan_chunks() {
     claims_size_ = std::size_t(K);
   }
   partial_.assign(std::size_t(K), BlockSums{});
+  block_stamp_.assign(std::size_t(K), -1);
   plane_partial_.resize(planes_.size());  // per plane, per block; no allocation once warm
   for (auto& pp : plane_partial_) pp.assign(std::size_t(K), std::array<double, 8>{});
   chunks_valid_ = true;
@@ -790,20 +791,21 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
     const auto done = [&](int d) {
       return claims_[std::size_t(d)].done.load(std::memory_order_acquire) == stamp;
     };
-    const auto claim_block = [&](int b) {
-      return claims_[std::size_t(b)].block.exchange(stamp, std::memory_order_relaxed) != stamp;
-    };
     const auto fork = prof ? Clock::now() : Clock::time_point{};
 #pragma omp parallel num_threads(nt)
     {
       const int tid = omp_get_thread_num();
       const int run_lo = split_[std::size_t(tid)], run_hi = split_[std::size_t(tid) + 1];
+
       double chunk_s = 0, block_s = 0, wait_s = 0;  // profile only
       std::vector<Event> mine;  // this thread's events (its own vector: no shared header)
       const auto mark = [&](Event::Kind kind, int index, Clock::time_point a, Clock::time_point e) {
         if (tl) mine.push_back({tid, kind, index, 1e6 * secs(fork, a), 1e6 * secs(fork, e)});
       };
+      // Only the thread whose run holds block b finishes it, so its stamp is a plain value
+      // (no atomic on the cache line the other threads use for their chunk claims).
       const auto block = [&](int b) {
+        block_stamp_[std::size_t(b)] = stamp;
         const auto a = prof ? Clock::now() : Clock::time_point{};
         finish_block(tid, b);
         if (prof) {
@@ -837,16 +839,16 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
         // it, so its spheres stay in one core's cache; when a chunk was stolen, its block
         // waits for its owner.
         for (int b = run_lo; b < run_hi; ++b) {
-          if (claims_[std::size_t(b)].block.load(std::memory_order_relaxed) == stamp) continue;
+          if (block_stamp_[std::size_t(b)] == stamp) continue;
           bool ready = true;
           for (int d = chunks_[std::size_t(b)].dep_lo; d <= b && ready; ++d) ready = done(d);
-          if (ready && claim_block(b)) block(b);
+          if (ready) block(b);
         }
       });
       // Every chunk is claimed now, so every chunk a block waits for is being run: this
       // thread's remaining blocks, each once its chunks are done.
       for (int b = run_lo; b < run_hi; ++b) {
-        if (claims_[std::size_t(b)].block.load(std::memory_order_relaxed) == stamp) continue;
+        if (block_stamp_[std::size_t(b)] == stamp) continue;
         const auto a = prof ? Clock::now() : Clock::time_point{};
         for (int d = chunks_[std::size_t(b)].dep_lo; d <= b; ++d)
           for (int spin = 0; !done(d); ++spin) {
@@ -864,7 +866,7 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           if (end - a > std::chrono::nanoseconds(100)) mark(Event::wait, b, a, end);
           wait_s += secs(a, end);
         }
-        if (claim_block(b)) block(b);
+        block(b);
       }
       if (tl) {
         const auto now = Clock::now();

@@ -316,9 +316,9 @@ class Simulation {
   struct alignas(64) Claim {
     std::atomic<std::int64_t> stamp{-1};  // the chunk claimed in the force region of this stamp
     std::atomic<std::int64_t> done{-1};   // its forces complete (release: its sums are visible)
-    std::atomic<std::int64_t> block{-1};  // its sphere block claimed
   };
   std::vector<Chunk> chunks_;
+  std::vector<std::int64_t> block_stamp_;  // per block: the force region that finished it
   // Boundary copies (set_boundary_copies): per thread, the copied x, v, ω of a chunk's [g0, hi)
   // (each thread's own allocation); the mailbox, indexed by sphere, holding x, v, ω of the
   // blocks' [m0, m1) as the last force region left them, valid until the plan or the spheres
