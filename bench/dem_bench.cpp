@@ -260,9 +260,10 @@ int main(int argc, char** argv) {
       if (e.interactions <= 0) continue;
       std::printf(
           "chunk %zu: %.3f s, %.1f ns/interaction (%.2f x median), runs %zu, stolen %zu; "
-          "sphere block %.3f s\n",
+          "sphere block %.3f s; spill %.0f spheres, %.0f of them copied (mean per step)\n",
           c, e.seconds, 1e9 * e.seconds / e.interactions, e.seconds / e.interactions / med, e.runs,
-          e.stolen, e.block_seconds);
+          e.stolen, e.block_seconds, e.spill_spheres / double(e.runs),
+          e.copied_spheres / double(e.runs));
     }
     for (std::size_t t = 0; t < fp.threads.size(); ++t)
       std::printf("thread %zu: chunks %.3f s, sphere blocks %.3f s, waiting for chunks %.3f s\n", t,

@@ -830,6 +830,8 @@ void Simulation::compute_forces(const SphereBlockFn& after) {
           e.seconds += t;
           const Chunk& ch = chunks_[std::size_t(c)];
           e.interactions += double(ch.b1 - ch.b0 + ch.c1 - ch.c0);
+          e.spill_spheres += double(ch.hi - ch.s1);
+          e.copied_spheres += double(ch.hi - ch.g0);
           ++e.runs;
           e.stolen += c < run_lo || c >= run_hi;
         }

@@ -180,6 +180,10 @@ class Simulation {
       std::size_t runs = 0, stolen = 0;
       double block_seconds = 0;  ///< its sphere block: spill sums, planes, integration
       std::size_t block_runs = 0;
+      /// Summed over the runs: spheres beyond its block that the chunk's records touch (its
+      /// spill, whose forces the blocks' owners add), and those of them in another thread's
+      /// run (read from the boundary copies; their forces cross cores too).
+      double spill_spheres = 0, copied_spheres = 0;
     };
     struct ThreadTimes {
       double chunks_s = 0;  ///< running chunks

@@ -377,11 +377,17 @@ TEST_CASE("every force chunk and sphere block runs exactly once per step",
   const auto& fp = s.force_profile();
   REQUIRE(fp.chunks.size() == 12);  // K = 4 chunks per thread × 3 threads
   double interactions = 0;
-  for (const auto& c : fp.chunks) {
-    CHECK(c.runs == 2);
-    CHECK(c.block_runs == 2);  // each sphere block finished once: integrated once per step
-    interactions += c.interactions;
+  for (std::size_t c = 0; c < fp.chunks.size(); ++c) {
+    const auto& e = fp.chunks[c];
+    CHECK(e.runs == 2);
+    CHECK(e.block_runs == 2);  // each sphere block finished once: integrated once per step
+    interactions += e.interactions;
+    // Copies are only of spill spheres in a later thread's run: none for the last run (chunks
+    // 8-11), whose spill stays in its own blocks.
+    CHECK(e.copied_spheres <= e.spill_spheres);
+    if (c >= 8) CHECK(e.copied_spheres == 0);
   }
+  CHECK(fp.chunks.back().spill_spheres == 0);  // the last block ends at the last sphere
   CHECK(fp.threads.size() == 3);
   CHECK(interactions == r1 + r2);
 }
