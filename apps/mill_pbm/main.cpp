@@ -10,6 +10,7 @@
 #include "apps/mill_pbm/kernels_option.hpp"
 #include "common/atomic_file.hpp"
 #include "common/cli_main.hpp"
+#include "common/cli_parse.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
 #include "pbm/measured_psd.hpp"
@@ -40,15 +41,7 @@ int main(int argc, char** argv) {
                    "preset fast|balanced|accurate: grid refinement and solver tolerances the "
                    "config does not set (pbm/fidelity.hpp; config keys win)");
     app.set_version_flag("--version", std::string(pulvis::version));
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::CallForHelp& e) {
-      return app.exit(e);
-    } catch (const CLI::CallForVersion& e) {
-      return app.exit(e);
-    } catch (const CLI::ParseError& e) {
-      throw InputError("command line", e.what());
-    }
+    if (const int rc = parse_command_line(app, argc, argv, "mill_pbm"); rc >= 0) return rc;
 
     MillConfigOptions load_options;
     load_options.external_kernels = !kernels_path.empty();

@@ -68,4 +68,12 @@ scene "$T/unknown_key.toml" "poisson = 0.3"; bad unknown_key "material.poisson"
 scene "$T/negative_modulus.toml" "" "-2e9"; bad negative_modulus "material.young_Pa"
 scene "$T/unstable_dt.toml" "" "" "5.0"; bad unstable_dt "run.dt_safety"
 scene "$T/missing_column.toml" "" "" "" "agg_nocol.csv"; bad missing_column "radius_m"
+# A bad command line is one line too, naming the program and the option (common/cli_parse.hpp).
+"$BIN" impact "$T/ok.toml" --out "$T/out_cli" --no-such-option > /dev/null 2> "$T/cli.err"
+rc=$?
+[ $rc -eq 2 ] || fail "unknown option: exit code $rc, expected 2"
+[ "$(wc -l < "$T/cli.err")" -eq 1 ] || fail "unknown option: stderr is not one line: $(cat "$T/cli.err")"
+grep -q "^calibrate_breakage: error: command line: .*--no-such-option" "$T/cli.err" ||
+  fail "unknown option: message $(cat "$T/cli.err")"
+[ ! -e "$T/out_cli" ] || fail "unknown option: output written"
 echo "calibrate_impact_cli: ok"
