@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
   std::vector<double> run_weights;
   app.add_option("--scene", scene, "fcc | agglomerate")
       ->check(CLI::IsMember({"fcc", "agglomerate"}));
-  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenMP threads")->check(pulvis::positive_number());
   app.add_option("--steps", steps, "time steps (default: fcc 200, agglomerate 2000)");
   app.add_option("--damping", damping, "Cundall local damping (fcc)");
   app.add_option("--restitution", restitution, "restitution coefficient e (fcc)");
@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
                  "spheres) instead of a jittered lattice");
   app.add_option("--skin", skin_radii,
                  "Verlet skin in sphere radii (default: the engine's, 0.4 radii)")
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   bool profile = false;
   app.add_flag("--profile", profile,
                "per-chunk and per-thread times of the force region (threads > 1): each chunk's "
@@ -126,11 +126,11 @@ int main(int argc, char** argv) {
                  "with --profile: print what each thread did in one force region every N steps "
                  "(chunk c, sphere block b, waits, the end of its work; microseconds since the "
                  "region began)")
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   app.add_option("--chunks", chunks,
                  "interaction chunks per thread that the threads share out (default: the "
                  "engine's, 4)")
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   app.add_flag("--no-boundary-copies", no_boundary_copies,
                "threads > 1: read the spheres of another thread's run in place instead of from "
                "copies (Simulation::set_boundary_copies; same results)");
@@ -139,14 +139,14 @@ int main(int argc, char** argv) {
                  "chunks in these proportions; Simulation::set_run_weights) instead of "
                  "equal ones)")
       ->delimiter(',')
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   bool search_only = false;
   std::size_t searches = 500;
   app.add_flag("--search-only", search_only,
                "time the neighbour search alone on the initial positions at 1 and 2 threads "
                "(cutoff R_i + R_j + skin) instead of running the scene");
   app.add_option("--searches", searches, "searches per thread count with --search-only")
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;
 
   if (!run_weights.empty() && run_weights.size() != std::size_t(threads)) {

@@ -139,9 +139,9 @@ int main(int argc, char** argv) {
                  "2·n³)")
       ->check(CLI::Range(4, 40));
   app.add_option("--steps", steps, "timed steps per run");
-  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenMP threads")->check(pulvis::positive_number());
   app.add_option("--repeat", repeat, "rounds (every variant once per round, interleaved)")
-      ->check(CLI::PositiveNumber);
+      ->check(pulvis::positive_number());
   app.add_option("--scene", scene_name, "bonded_fcc | sparse_pairs | contact_fcc")
       ->check(CLI::IsMember({"bonded_fcc", "sparse_pairs", "contact_fcc"}));
   if (const int rc = pulvis::parse_command_line(app, argc, argv); rc >= 0) return rc;

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
     app.add_option("--out", out, "CSV to write (x_m,y_m,z_m,radius_m)");
     app.add_option("--spheres", spheres, "approximate number of spheres in the agglomerate")
         ->check(CLI::Range(10, 10000000));
-    app.add_option("--radius-um", radius_um, "sphere radius")->check(CLI::PositiveNumber);
+    app.add_option("--radius-um", radius_um, "sphere radius")->check(pulvis::positive_number());
     app.add_option("--fuzz", fuzz, "relative radius spread r_rel_fuzz")
         ->check(CLI::Range(0.0, 0.9));
     app.add_option("--seed", seed, "seed of the source packing");

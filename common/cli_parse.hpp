@@ -9,6 +9,19 @@
 
 namespace pulvis {
 
+/// Check for an option that must be a number > 0, with a message that says so (CLI11's
+/// PositiveNumber prints its range with the largest double written out in full).
+inline CLI::Validator positive_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(text, value) || !(value > 0))
+          return "expected a number > 0, got '" + text + "'";
+        return {};
+      },
+      "POSITIVE");
+}
+
 /// Parses argv into `app`. Returns -1 to go on, or the exit code to return: 0 after --help or
 /// --version (CLI11 prints them), 2 for a bad command line (the message is already printed).
 /// `program` names the program in the message (default: argv[0] without its folder).
