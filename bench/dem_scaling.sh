@@ -31,9 +31,13 @@ trap 'rm -rf "$tmp"' EXIT
 rate() { grep -o 'particle_steps_per_s=[^ ]*' "$1" | cut -d= -f2; }
 lines="$build/bench/core_lines"
 for r in $(seq "$rounds"); do
-  # What passing a cache line between the cores costs this minute (nan if core_lines is absent).
-  w=nan
-  [ -x "$lines" ] && w=$("$lines" --rounds 3000 | grep -o 'write_ns_per_line=[^ ]*' | cut -d= -f2)
+  # What passing a cache line between the cores costs this minute (nan if core_lines is absent
+  # or fails: the probe is context, not part of the rates).
+  w=
+  if [ -x "$lines" ]; then
+    w=$("$lines" --rounds 3000 2>/dev/null | grep -o 'write_ns_per_line=[^ ]*' | cut -d= -f2) || w=
+  fi
+  [ -n "$w" ] || w=nan
   "$bench" "${args[@]}" --threads 1 > "$tmp/one"
   taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$tmp/p0" &
   taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$tmp/p1"
